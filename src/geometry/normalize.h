@@ -1,0 +1,20 @@
+// Normalization of a shape to the unit cube, keeping the transform so results can be exported
+// back in the user's units.
+#pragma once
+
+#include "core/mesh.h"
+
+namespace inspire {
+
+// The similarity that maps the mesh's bounding box into the unit cube [0,1]^3: uniform scale
+// so the longest side has length 1, centred in the cube. A mesh with a zero-size bounding box
+// gets scale 1. Precondition: V has no NaN (load_mesh guarantees it).
+Similarity unit_cube_transform(const Mesh& mesh);
+
+// Applies `t` to every vertex of `mesh` in place.
+void apply_transform(Mesh& mesh, const Similarity& t);
+
+// Convenience: computes unit_cube_transform, applies it, returns it.
+Similarity normalize_to_unit_cube(Mesh& mesh);
+
+}  // namespace inspire
