@@ -90,7 +90,7 @@ foreach(dir ${test_areas})
       target_compile_definitions(${tname} PRIVATE
         INSPIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" INSPIRE_BINARY_DIR="${CMAKE_BINARY_DIR}"
         INSPIRE_EXE="$<TARGET_FILE:inspire>")
-      if(area STREQUAL "cli" OR area STREQUAL "eval")
+      if(area STREQUAL "cli")
         add_dependencies(${tname} inspire)
       endif()
       gtest_discover_tests(${tname} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${area})

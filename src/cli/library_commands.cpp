@@ -1,0 +1,133 @@
+// inspire index / inspire search
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "cli/subcommands.h"
+#include "core/error.h"
+#include "core/progress.h"
+#include "library/indexer.h"
+#include "library/library_index.h"
+
+namespace inspire {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct IndexArgs {
+  std::vector<std::string> inputs;
+  std::string library;
+  int threads = 0;
+  int samples = 3000;
+  bool force = false;
+  bool quiet = false;
+  bool json = false;
+};
+
+int run_index(const IndexArgs& a) {
+  IndexOptions o;
+  o.threads = a.threads;
+  o.force = a.force;
+  o.analyze.sampling.count = a.samples;
+  std::vector<fs::path> inputs(a.inputs.begin(), a.inputs.end());
+  const auto files = collect_mesh_files(inputs);
+  if (files.empty()) throw InputError("no mesh files found in the given inputs");
+  ProgressBar bar("indexing", files.size(), !a.quiet);
+  IndexResult r = index_library(inputs, a.library, o, bar.callback(), [&](const IndexFileError& e) {
+    // One line per file that cannot be used; the run goes on.
+    std::fprintf(stderr, "%sinspire: skipped %s: %s\n", stderr_is_terminal() ? "\r\033[K" : "", e.path.c_str(),
+                 e.message.c_str());
+  });
+  bar.finish();
+  if (a.json) {
+    nlohmann::json j = {{"added", r.added},     {"updated", r.updated}, {"unchanged", r.unchanged},
+                        {"failed", r.failed},   {"seconds", r.seconds}, {"cpu_seconds_per_model", r.cpu_seconds_per_model},
+                        {"library", a.library}};
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d failed in %.1f s (%.3f s per model per core)\n",
+                files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.failed, r.seconds,
+                r.cpu_seconds_per_model);
+  }
+  // Partial success is success; nothing usable at all is a failure.
+  return r.failed > 0 && r.added + r.updated + r.unchanged == 0 ? 1 : 0;
+}
+
+struct SearchArgs {
+  std::string mesh, library;
+  int top = 12;
+  float lambda = 0.3f;
+  bool json = false;
+  bool d2 = false;
+};
+
+int run_search(const SearchArgs& a) {
+  LibraryStore store = LibraryStore::open(a.library, OpenMode::kReadOnly);
+  const LibraryIndex index = LibraryIndex::load(store);
+  if (index.size() == 0) throw InputError(a.library + ": the library has no indexed models");
+  AnalyzeOptions ao;
+  if (auto n = store.meta_get("samples")) ao.sampling.count = std::stoi(*n);
+  const ShapeAnalysis q = analyze_file(a.mesh, ao);
+  SearchOptions so;
+  so.top = a.top;
+  so.lambda = a.lambda;
+  so.use_d2 = a.d2;
+  const SearchResult r = index.search(q.d3, q.d2, so);
+  if (a.json) {
+    nlohmann::json hits = nlohmann::json::array();
+    for (std::size_t k = 0; k < r.hits.size(); ++k) {
+      const auto& h = r.hits[k];
+      const ModelRecord& m = index.models()[static_cast<std::size_t>(h.index)];
+      hits.push_back({{"rank", k + 1}, {"relevance_rank", h.relevance_rank}, {"similarity", h.similarity},
+                      {"class", m.class_name}, {"path", m.path}, {"model_id", m.id}});
+    }
+    nlohmann::json j = {{"query", a.mesh}, {"lambda", a.lambda}, {"results", hits}, {"scan_ms", r.scan_ms},
+                        {"library_models", index.size()}};
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::printf("%-5s %-9s %-10s %-12s %s\n", "rank", "relevance", "similarity", "class", "path");
+    for (std::size_t k = 0; k < r.hits.size(); ++k) {
+      const auto& h = r.hits[k];
+      const ModelRecord& m = index.models()[static_cast<std::size_t>(h.index)];
+      std::printf("%-5zu %-9d %-10.4f %-12s %s\n", k + 1, h.relevance_rank, h.similarity, m.class_name.c_str(),
+                  m.path.c_str());
+    }
+    std::printf("(%d library models, diversified with lambda %.2f; scan %.2f ms)\n", index.size(), a.lambda, r.scan_ms);
+  }
+  return 0;
+}
+
+}  // namespace
+
+bool stderr_is_terminal() { return isatty(fileno(stderr)) != 0; }
+
+void register_library_commands(CLI::App& app, Action& action) {
+  auto ia = std::make_shared<IndexArgs>();
+  CLI::App* index = app.add_subcommand("index", "Add meshes (files or folders, searched recursively) to a library");
+  index->add_option("inputs", ia->inputs, "Mesh files or folders")->required();
+  index->add_option("--library,-l", ia->library, "Library file (created when missing)")->required();
+  index->add_option("--threads,-j", ia->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  index->add_option("--samples", ia->samples, "Surface samples per model (paper: 3000)")->check(CLI::Range(100, 100000));
+  index->add_flag("--force", ia->force, "Re-analyze files even when unchanged");
+  index->add_flag("--quiet,-q", ia->quiet, "No progress bar");
+  index->add_flag("--json", ia->json, "Print the summary as JSON");
+  index->callback([&action, ia] { action = [ia] { return run_index(*ia); }; });
+
+  auto sa = std::make_shared<SearchArgs>();
+  CLI::App* search = app.add_subcommand("search", "Rank library models by similarity of gross structure to a mesh");
+  search->add_option("mesh", sa->mesh, "Query mesh file")->required();
+  search->add_option("--library,-l", sa->library, "Library file")->required();
+  search->add_option("--top,-k", sa->top, "Number of results")->check(CLI::Range(1, 100000));
+  search->add_option("--lambda", sa->lambda, "MMR diversity: 1 = plain ranking, 0 = most diverse (paper: 0.3)")
+      ->check(CLI::Range(0.0, 1.0));
+  search->add_flag("--d2", sa->d2, "Rank by the D2 baseline instead of D3");
+  search->add_flag("--json", sa->json, "Print JSON");
+  search->callback([&action, sa] { action = [sa] { return run_search(*sa); }; });
+}
+
+}  // namespace inspire

@@ -1,0 +1,22 @@
+// Registration of the CLI's subcommands, grouped by area (one .cpp per group).
+#pragma once
+
+#include <functional>
+
+namespace CLI {
+class App;
+}
+
+namespace inspire {
+
+// What a parsed subcommand runs; returns the process exit code. Throws InputError for bad input.
+using Action = std::function<int()>;
+
+void register_library_commands(CLI::App& app, Action& action);  // index, search
+void register_eval_commands(CLI::App& app, Action& action);     // eval retrieval|...
+void register_demo_commands(CLI::App& app, Action& action);     // generate-library, demo
+
+// Shared flag helpers.
+bool stderr_is_terminal();
+
+}  // namespace inspire

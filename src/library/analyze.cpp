@@ -1,0 +1,52 @@
+#include "library/analyze.h"
+
+#include <chrono>
+#include <sstream>
+
+#include "core/error.h"
+#include "geometry/normalize.h"
+#include "io/load_mesh.h"
+
+namespace inspire {
+
+ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ShapeAnalysis a;
+  a.to_unit = normalize_to_unit_cube(mesh);
+  a.mesh = std::move(mesh);
+  a.samples = sample_surface(a.mesh, options.sampling);
+  if (a.samples.size() < 2) throw InputError("the mesh has no surface area to sample (all faces degenerate)");
+  ShapeDiameterOptions sdf = options.sdf;
+  sdf.parallel = sdf.parallel && options.parallel;
+  compute_shape_diameter(a.mesh, a.samples, sdf);
+  D3Options d3 = options.d3;
+  d3.parallel = d3.parallel && options.parallel;
+  a.d3 = d3_signature(a.samples, d3, options.quantize);
+  D2Options d2 = options.d2;
+  d2.parallel = d2.parallel && options.parallel;
+  a.d2 = d2_signature(a.samples, d2, options.quantize);
+  a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return a;
+}
+
+ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptions& options) {
+  Mesh mesh = load_mesh(path).mesh;
+  try {
+    return analyze_mesh(std::move(mesh), options);
+  } catch (const InputError& e) {
+    throw InputError(path.string() + ": " + e.what());
+  }
+}
+
+std::string analysis_fingerprint(const AnalyzeOptions& o) {
+  // Every field that changes a stored value. Bump `v` when the algorithms themselves change.
+  std::ostringstream s;
+  s << "v1 n=" << o.sampling.count << " seed=" << o.sampling.seed << " cone=" << o.sdf.cone_angle_deg
+    << " rays=" << o.sdf.rays << " norm=" << static_cast<int>(o.sdf.normalization)
+    << " smooth=" << o.sdf.smooth_neighbors << " d3=" << o.d3.bins << "/" << o.d3.own_bin_mass << "/"
+    << static_cast<int>(o.d3.distance_normalization) << " d2=" << o.d2.bins << "/"
+    << static_cast<int>(o.d2.distance_normalization) << " q=" << o.quantize.base_cap;
+  return s.str();
+}
+
+}  // namespace inspire

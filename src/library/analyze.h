@@ -1,0 +1,47 @@
+// The per-shape pipeline shared by indexing (library models) and querying: load, normalize
+// to the unit cube, sample, shape diameter, global signatures (BRIEF.md steps 1-7).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "core/mesh.h"
+#include "descriptors/d2.h"
+#include "descriptors/d3.h"
+#include "descriptors/histogram_pyramid.h"
+#include "descriptors/shape_diameter.h"
+#include "sampling/sample_surface.h"
+
+namespace inspire {
+
+struct AnalyzeOptions {
+  SampleSurfaceOptions sampling;  // N samples (paper: 3000), seed
+  ShapeDiameterOptions sdf;       // cone of rays (paper: 120 degrees, 30 rays)
+  D3Options d3;                   // 32^3 D3 histogram (paper section 2)
+  D2Options d2;                   // D2 baseline (Osada et al. 2002)
+  QuantizeOptions quantize;       // storage of the signatures
+  bool parallel = true;           // TBB inside one shape (off when the caller runs shapes in parallel)
+};
+
+// Everything computed for one shape. A value type.
+struct ShapeAnalysis {
+  Mesh mesh;            // the shape in unit-cube coordinates
+  Similarity to_unit;   // original coordinates -> unit cube
+  SampleSet samples;    // N samples with normals, faces and normalized SDF
+  Signature d3;         // quantized D3 pyramid
+  Signature d2;         // quantized D2 pyramid
+  double seconds = 0;   // single-thread wall time of analyze_mesh
+};
+
+// Runs the pipeline on `mesh` (original coordinates). Throws InputError when the mesh has
+// no area to sample.
+ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options = {});
+
+// load_mesh + analyze_mesh. Throws InputError naming the file.
+ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptions& options = {});
+
+// A short string that changes whenever an option that affects stored results changes; kept
+// in the library's meta table so a library built with other settings is re-indexed.
+std::string analysis_fingerprint(const AnalyzeOptions& options);
+
+}  // namespace inspire

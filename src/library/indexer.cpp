@@ -1,0 +1,132 @@
+#include "library/indexer.h"
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <system_error>
+
+#include "core/error.h"
+#include "io/load_mesh.h"
+#include "library/file_hash.h"
+#include "library/model_blobs.h"
+#include "library/store.h"
+
+namespace inspire {
+namespace fs = std::filesystem;
+
+std::vector<fs::path> collect_mesh_files(const std::vector<fs::path>& inputs) {
+  std::vector<fs::path> files;
+  for (const fs::path& in : inputs) {
+    std::error_code ec;
+    if (fs::is_directory(in, ec)) {
+      for (fs::recursive_directory_iterator it(in, fs::directory_options::skip_permission_denied, ec), end;
+           !ec && it != end; it.increment(ec))
+        if (it->is_regular_file(ec) && is_mesh_file(it->path())) files.push_back(fs::absolute(it->path()).lexically_normal());
+      if (ec) throw InputError(in.string() + ": cannot list folder (" + ec.message() + ")");
+    } else if (fs::exists(in, ec)) {
+      files.push_back(fs::absolute(in).lexically_normal());
+    } else {
+      throw InputError(in.string() + ": no such file or folder");
+    }
+  }
+  std::sort(files.begin(), files.end());
+  files.erase(std::unique(files.begin(), files.end()), files.end());
+  return files;
+}
+
+IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& library, const IndexOptions& options,
+                          const ProgressFn& progress, const std::function<void(const IndexFileError&)>& on_error) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<fs::path> files = collect_mesh_files(inputs);
+  LibraryStore store = LibraryStore::open(library, OpenMode::kReadWrite);
+  IndexResult result;
+
+  // A library analyzed with other settings is re-analyzed whole.
+  const std::string fingerprint = analysis_fingerprint(options.analyze);
+  const bool settings_changed = store.meta_get("analysis").value_or(fingerprint) != fingerprint;
+  store.meta_set("analysis", fingerprint);
+  store.meta_set("samples", std::to_string(options.analyze.sampling.count));
+
+  struct Job {
+    fs::path path;
+    std::string hash;
+    bool existed;
+  };
+  std::vector<Job> jobs;
+  std::mutex mu;
+  auto report = [&](const std::string& path, const std::string& message) {
+    IndexFileError e{path, message};
+    std::lock_guard<std::mutex> lock(mu);
+    ++result.failed;
+    result.errors.push_back(e);
+    if (on_error) on_error(e);
+  };
+  for (const fs::path& f : files) {
+    std::string hash;
+    try {
+      hash = file_hash(f);
+    } catch (const std::exception& e) {
+      report(f.string(), e.what());
+      continue;
+    }
+    const auto rec = store.find_by_path(f.string());
+    if (rec && rec->hash == hash && !options.force && !settings_changed) {
+      ++result.unchanged;
+      continue;
+    }
+    jobs.push_back({f, hash, rec.has_value()});
+  }
+
+  const std::size_t total = files.size();
+  std::atomic<std::size_t> done{static_cast<std::size_t>(result.unchanged + result.failed)};
+  if (progress) progress(done, total);
+  std::atomic<long long> analyzed{0};
+  double cpu_total = 0;
+  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+  AnalyzeOptions per_shape = options.analyze;
+  per_shape.parallel = false;  // parallel over files instead
+  tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) {
+    const Job& job = jobs[i];
+    try {
+      LoadMeshResult loaded = load_mesh(job.path);
+      ModelRecord rec;
+      rec.path = job.path.string();
+      rec.hash = job.hash;
+      rec.class_name = job.path.parent_path().filename().string();
+      rec.faces = loaded.mesh.num_faces();
+      rec.vertices = loaded.mesh.num_vertices();
+      std::error_code ec;
+      rec.file_size = static_cast<std::int64_t>(fs::file_size(job.path, ec));
+      ShapeAnalysis a;
+      try {
+        a = analyze_mesh(std::move(loaded.mesh), per_shape);
+      } catch (const InputError& e) {
+        throw InputError(job.path.string() + ": " + e.what());
+      }
+      rec.transform = a.to_unit;
+      store.put_model(rec, model_blobs(a));
+      std::lock_guard<std::mutex> lock(mu);
+      (job.existed ? result.updated : result.added)++;
+      cpu_total += a.seconds;
+      ++analyzed;
+    } catch (const InputError& e) {
+      // The loader's messages already name the file.
+      const std::string msg = e.what();
+      report(job.path.string(), msg.rfind(job.path.string(), 0) == 0 ? msg.substr(job.path.string().size() + 2) : msg);
+    } catch (const std::exception& e) {
+      report(job.path.string(), std::string("internal error: ") + e.what());
+    }
+    const std::size_t d = ++done;
+    if (progress) progress(d, total);
+  });
+  result.cpu_seconds_per_model = analyzed > 0 ? cpu_total / static_cast<double>(analyzed) : 0;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace inspire

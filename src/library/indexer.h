@@ -1,0 +1,49 @@
+// `inspire index`: builds or updates a library file from folders and files of meshes.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/progress.h"
+#include "library/analyze.h"
+
+namespace inspire {
+
+struct IndexOptions {
+  AnalyzeOptions analyze;   // per-model pipeline settings (samples, SDF, signatures, segments)
+  int threads = 0;          // worker threads (0 = all cores)
+  bool force = false;       // re-analyze files even when their hash is unchanged
+};
+
+struct IndexFileError {
+  std::string path;     // the file that could not be used
+  std::string message;  // why, one line
+};
+
+struct IndexResult {
+  int added = 0;        // files new to the library
+  int updated = 0;      // files whose content changed (or forced)
+  int unchanged = 0;    // skipped: same path and content hash
+  int upgraded = 0;     // unchanged files that only needed new stages (e.g. segments)
+  int failed = 0;       // files that could not be used (see errors)
+  std::vector<IndexFileError> errors;
+  double seconds = 0;   // wall time
+  double cpu_seconds_per_model = 0;  // mean single-thread analysis time of analyzed models
+};
+
+// Expands `inputs` (files, or folders searched recursively for mesh files) into a sorted
+// list of mesh paths. A missing input throws InputError naming it.
+std::vector<std::filesystem::path> collect_mesh_files(const std::vector<std::filesystem::path>& inputs);
+
+// Indexes every mesh of `inputs` into the library at `library` (created when missing).
+// Parallel over files (TBB); each model is written in its own transaction as soon as it is
+// analyzed, so a killed run resumes where it stopped. A file that cannot be used is
+// reported in the result and the run goes on. `on_error` (optional) is called for each as
+// it happens. The library's class of a model is its parent folder's name.
+// Throws InputError when the library cannot be opened or written, or no input exists.
+IndexResult index_library(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& library,
+                          const IndexOptions& options, const ProgressFn& progress = {},
+                          const std::function<void(const IndexFileError&)>& on_error = {});
+
+}  // namespace inspire

@@ -1,0 +1,98 @@
+#include "library/library_index.h"
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+#include <unordered_map>
+
+#include "core/error.h"
+#include "library/model_blobs.h"
+
+namespace inspire {
+
+LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                           std::vector<Signature> d2) {
+  LibraryIndex li;
+  li.records_ = std::move(records);
+  li.d3_ = std::move(d3);
+  li.d2_ = std::move(d2);
+  li.d3_index_ = std::make_shared<SignatureIndex>();
+  li.d2_index_ = std::make_shared<SignatureIndex>();
+  for (const auto& s : li.d3_) li.d3_index_->add(s);
+  for (const auto& s : li.d2_) li.d2_index_->add(s);
+  li.d3_index_->commit();
+  li.d2_index_->commit();
+  return li;
+}
+
+LibraryIndex LibraryIndex::load(const LibraryStore& store) {
+  std::vector<ModelRecord> all = store.models();
+  std::unordered_map<std::int64_t, std::size_t> pos;
+  for (std::size_t i = 0; i < all.size(); ++i) pos[all[i].id] = i;
+  std::vector<Signature> d3(all.size()), d2(all.size());
+  auto read = [&](const char* kind, std::vector<Signature>& out) {
+    store.for_each_blob(kind, [&](std::int64_t id, const std::uint8_t* data, std::size_t size) {
+      auto it = pos.find(id);
+      if (it == pos.end()) return;
+      try {
+        out[it->second] = Signature::from_bytes(data, size);
+      } catch (const InputError& e) {
+        throw InputError(store.path().string() + ": model " + all[it->second].path + ": damaged " + kind +
+                         " signature (" + e.what() + ")");
+      }
+    });
+  };
+  read(kBlobD3, d3);
+  read(kBlobD2, d2);
+  std::vector<ModelRecord> records;
+  std::vector<Signature> k3, k2;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (d3[i].empty() || d2[i].empty()) continue;  // not analyzed (yet)
+    records.push_back(all[i]);
+    k3.push_back(std::move(d3[i]));
+    k2.push_back(std::move(d2[i]));
+  }
+  return from_signatures(std::move(records), std::move(k3), std::move(k2));
+}
+
+std::vector<float> LibraryIndex::scan(const Signature& query, bool use_d2) const {
+  if (records_.empty()) return {};
+  return (use_d2 ? d2_index_ : d3_index_)->scan(query);
+}
+
+SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& query_d2,
+                                  const SearchOptions& options) const {
+  SearchResult r;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<float> sim = scan(options.use_d2 ? query_d2 : query_d3, options.use_d2);
+  r.scan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<int> order;
+  for (int i = 0; i < size(); ++i)
+    if (records_[static_cast<std::size_t>(i)].id != options.exclude_id) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
+  std::vector<int> rank(static_cast<std::size_t>(size()), 0);
+  for (std::size_t k = 0; k < order.size(); ++k) rank[static_cast<std::size_t>(order[k])] = static_cast<int>(k) + 1;
+  const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(std::max(options.candidates, options.top)));
+  order.resize(pool);
+  std::vector<float> relevance(pool);
+  for (std::size_t k = 0; k < pool; ++k) relevance[k] = sim[static_cast<std::size_t>(order[k])];
+  const bool d2 = options.use_d2;
+  MmrOptions mmr;
+  mmr.lambda = options.lambda;
+  mmr.count = options.top;
+  const std::vector<int> diversified = mmr_diversify(order, relevance, [&](int a, int b) {
+    return signature_similarity(d2 ? d2_[static_cast<std::size_t>(a)] : d3_[static_cast<std::size_t>(a)],
+                                d2 ? d2_[static_cast<std::size_t>(b)] : d3_[static_cast<std::size_t>(b)]);
+  }, mmr);
+  for (int i : diversified) {
+    SearchHit h;
+    h.index = i;
+    h.model_id = records_[static_cast<std::size_t>(i)].id;
+    h.similarity = sim[static_cast<std::size_t>(i)];
+    h.relevance_rank = rank[static_cast<std::size_t>(i)];
+    r.hits.push_back(h);
+  }
+  return r;
+}
+
+}  // namespace inspire

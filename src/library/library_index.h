@@ -1,0 +1,64 @@
+// An opened library, ready for queries: model records and their global signatures loaded
+// once into contiguous scan indices (build once, query many).
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "descriptors/histogram_pyramid.h"
+#include "library/store.h"
+#include "search/mmr.h"
+
+namespace inspire {
+
+struct SearchOptions {
+  int top = 12;                  // results to return
+  float lambda = 0.3f;           // MMR diversity coefficient (paper: 0.3); 1 = plain ranking
+  int candidates = 100;          // how many of the best-ranked models MMR may reorder
+  bool use_d2 = false;           // rank by the D2 baseline instead of D3
+  std::int64_t exclude_id = -1;  // leave this model out (leave-one-out queries)
+};
+
+struct SearchHit {
+  int index = 0;             // position in LibraryIndex::models()
+  std::int64_t model_id = 0; // library model id
+  float similarity = 0;      // similarity to the query, [0, 1]
+  int relevance_rank = 0;    // 1-based rank before diversification
+};
+
+struct SearchResult {
+  std::vector<SearchHit> hits;  // diversified order
+  double scan_ms = 0;           // time of the similarity scan over the whole library
+};
+
+// Owns its records and signature arrays; immutable after load, so every const method is
+// safe to call from several threads at once.
+class LibraryIndex {
+ public:
+  // Loads every model of `store` that has signatures. Throws InputError when a stored
+  // signature is damaged (naming the model).
+  static LibraryIndex load(const LibraryStore& store);
+  // Builds an index from signatures in memory (eval, tests); records may be synthetic.
+  static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                      std::vector<Signature> d2);
+
+  const std::vector<ModelRecord>& models() const { return records_; }
+  int size() const { return static_cast<int>(records_.size()); }
+  const Signature& d3(int i) const { return d3_[static_cast<std::size_t>(i)]; }
+  const Signature& d2(int i) const { return d2_[static_cast<std::size_t>(i)]; }
+
+  // Similarity of the query to every model, in models() order.
+  std::vector<float> scan(const Signature& query, bool use_d2 = false) const;
+  // Ranks the library by similarity to the query and diversifies the top candidates with
+  // MMR (paper section 2).
+  SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options) const;
+
+ private:
+  std::vector<ModelRecord> records_;
+  std::vector<Signature> d3_, d2_;
+  std::shared_ptr<SignatureIndex> d3_index_, d2_index_;
+};
+
+}  // namespace inspire

@@ -1,0 +1,15 @@
+#include "library/model_blobs.h"
+
+#include "sampling/sample_blob.h"
+
+namespace inspire {
+
+BlobMap model_blobs(const ShapeAnalysis& a) {
+  BlobMap b;
+  b[kBlobD3] = a.d3.to_bytes();
+  b[kBlobD2] = a.d2.to_bytes();
+  b[kBlobSamples] = samples_to_bytes(a.samples);
+  return b;
+}
+
+}  // namespace inspire

@@ -1,0 +1,17 @@
+// What a library model stores, by blob kind: the encoding of ShapeAnalysis in the store.
+#pragma once
+
+#include "library/analyze.h"
+#include "library/store.h"
+
+namespace inspire {
+
+// Blob kinds written by the indexer.
+inline constexpr const char* kBlobD3 = "d3";            // Signature::to_bytes of the D3 pyramid
+inline constexpr const char* kBlobD2 = "d2";            // Signature::to_bytes of the D2 pyramid
+inline constexpr const char* kBlobSamples = "samples";  // samples_to_bytes (with SDF)
+
+// The blobs of one analyzed shape.
+BlobMap model_blobs(const ShapeAnalysis& analysis);
+
+}  // namespace inspire
