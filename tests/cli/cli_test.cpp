@@ -1,0 +1,166 @@
+// End-to-end tests of the `inspire` binary: exit codes, one-line errors, and that a
+// library survives every bad input.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct RunResult {
+  int code;
+  std::string out, err;
+};
+
+// Runs the inspire binary with `args` (a shell-quoted string), capturing stdout and stderr.
+RunResult run_inspire(const std::string& args) {
+  static int counter = 0;
+  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test";
+  fs::create_directories(dir);
+  const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
+  const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");
+  const std::string cmd = std::string(INSPIRE_EXE) + " " + args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+
+std::string slurp_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A fresh folder with a tiny two-class library of OBJ meshes (boxes and spheres).
+fs::path make_models(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir / "Box");
+  fs::create_directories(dir / "Ball");
+  auto write_obj = [](const fs::path& p, const inspire::Mesh& m) {
+    std::ofstream o(p);
+    for (int i = 0; i < m.num_vertices(); ++i) o << "v " << m.V(i, 0) << " " << m.V(i, 1) << " " << m.V(i, 2) << "\n";
+    for (int f = 0; f < m.num_faces(); ++f) o << "f " << m.F(f, 0) + 1 << " " << m.F(f, 1) + 1 << " " << m.F(f, 2) + 1 << "\n";
+  };
+  for (int k = 0; k < 3; ++k) {
+    write_obj(dir / "Box" / ("box" + std::to_string(k) + ".obj"),
+              inspire::test::make_box(inspire::Vec3(0, 0, 0), inspire::Vec3(1.0f + 0.2f * k, 0.3f, 0.3f)));
+    write_obj(dir / "Ball" / ("ball" + std::to_string(k) + ".obj"),
+              inspire::test::make_sphere(inspire::Vec3(0, 0, 0), 1.0f + 0.1f * k, 3));
+  }
+  return dir;
+}
+
+bool one_line_error(const RunResult& r) {
+  return r.code != 0 && r.err.rfind("inspire: error: ", 0) == 0 && r.err.find('\n') == r.err.size() - 1;
+}
+
+}  // namespace
+
+TEST(Cli, IndexThenSearchAndIncrementalReindex) {
+  const fs::path models = make_models("inc");
+  const fs::path lib = models.parent_path() / "inc.inspire";
+  fs::remove(lib);
+  RunResult r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["added"], 6);
+  // Unchanged files are skipped by hash.
+  r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["unchanged"], 6);
+  EXPECT_EQ(j["added"], 0);
+  // A changed file is re-analyzed, the others are not.
+  { std::ofstream(models / "Box" / "box0.obj", std::ios::app) << "# touched\n"; }
+  r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q --json");
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["updated"], 1);
+  EXPECT_EQ(j["unchanged"], 5);
+
+  r = run_inspire("search " + (models / "Ball" / "ball1.obj").string() + " --library " + lib.string() + " --top 3 --lambda 1 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["results"].size(), 3u);
+  EXPECT_EQ(j["results"][0]["class"], "Ball");  // itself, or another ball
+  EXPECT_GE(j["results"][0]["similarity"].get<double>(), j["results"][1]["similarity"].get<double>());
+}
+
+TEST(Cli, IndexReportsEachBadFileAndGoesOn) {
+  const fs::path models = make_models("bad");
+  std::ofstream(models / "Box" / "broken.obj") << "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n";
+  std::ofstream(models / "Box" / "empty.stl");
+  std::ofstream(models / "Box" / "text.ply") << "this is not a mesh";
+  const fs::path lib = models.parent_path() / "bad.inspire";
+  fs::remove(lib);
+  RunResult r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q --json");
+  EXPECT_EQ(r.code, 0);  // partial success
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["added"], 6);
+  EXPECT_EQ(j["failed"], 3);
+  for (const char* name : {"broken.obj", "empty.stl", "text.ply"}) EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
+}
+
+TEST(Cli, BadInputsGiveOneLineErrorsAndNeverDamageALibrary) {
+  const fs::path models = make_models("damage");
+  const fs::path lib = models.parent_path() / "damage.inspire";
+  fs::remove(lib);
+  ASSERT_EQ(run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q").code, 0);
+  const std::string before = slurp_bytes(lib);
+  const std::string query = (models / "Ball" / "ball0.obj").string();
+
+  // Missing, empty, corrupt query meshes.
+  EXPECT_TRUE(one_line_error(run_inspire("search /nonexistent.obj --library " + lib.string())));
+  std::ofstream(models.parent_path() / "empty.obj");
+  EXPECT_TRUE(one_line_error(run_inspire("search " + (models.parent_path() / "empty.obj").string() + " --library " + lib.string())));
+  // Unknown flags and bad values.
+  EXPECT_EQ(run_inspire("search " + query + " --library " + lib.string() + " --bogus").code, 2);
+  EXPECT_EQ(run_inspire("search " + query + " --library " + lib.string() + " --lambda 7").code, 2);
+  EXPECT_EQ(run_inspire("frobnicate").code, 2);
+  // A file that is not ours, as a library, is refused and left untouched.
+  const fs::path notours = models.parent_path() / "notours.db";
+  std::ofstream(notours) << "just some text, not a library";
+  const std::string notours_before = slurp_bytes(notours);
+  EXPECT_TRUE(one_line_error(run_inspire("index " + models.string() + " --library " + notours.string() + " -q")));
+  EXPECT_TRUE(one_line_error(run_inspire("search " + query + " --library " + notours.string())));
+  EXPECT_EQ(slurp_bytes(notours), notours_before);
+  // Unwritable library path (its parent is a regular file).
+  EXPECT_TRUE(one_line_error(run_inspire("index " + models.string() + " --library " + (notours / "x.inspire").string() + " -q")));
+  // Missing library for search.
+  EXPECT_TRUE(one_line_error(run_inspire("search " + query + " --library " + (models.parent_path() / "missing.inspire").string())));
+  // Input folder that does not exist.
+  EXPECT_TRUE(one_line_error(run_inspire("index /nonexistent/folder --library " + lib.string() + " -q")));
+  // The real library is unchanged by all of this.
+  EXPECT_EQ(slurp_bytes(lib), before);
+  RunResult ok = run_inspire("search " + query + " --library " + lib.string() + " --json");
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
+
+TEST(Cli, NewerSchemaIsRefused) {
+  const fs::path models = make_models("schema");
+  const fs::path lib = models.parent_path() / "schema.inspire";
+  fs::remove(lib);
+  ASSERT_EQ(run_inspire("index " + (models / "Box").string() + " --library " + lib.string() + " --samples 500 -q").code, 0);
+  // Bump PRAGMA user_version (header offset 60, big-endian) to a future schema.
+  {
+    std::fstream f(lib, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(60);
+    const char v[4] = {0, 0, 0x7f, 0};
+    f.write(v, 4);
+  }
+  const RunResult r = run_inspire("search " + (models / "Box" / "box1.obj").string() + " --library " + lib.string());
+  EXPECT_TRUE(one_line_error(r)) << r.err;
+  EXPECT_NE(r.err.find("newer"), std::string::npos) << r.err;
+}
