@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "eval/retrieval_eval.h"
+#include "eval/suggestion_eval.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -37,6 +38,26 @@ void print(const nlohmann::json& j, bool as_json) {
     if (v.is_object()) std::cout << k << ": " << v.dump() << "\n";
 }
 
+// A progress bar whose total is known only once the work has started.
+struct LazyBar {
+  bool quiet;
+  std::unique_ptr<ProgressBar> bar;
+  ProgressFn fn() {
+    return [this](std::size_t d, std::size_t t) {
+      if (!bar || t != total) {
+        if (bar) bar->finish();
+        bar = std::make_unique<ProgressBar>(t > total && total > 0 ? "querying" : "analyzing", t, !quiet);
+        total = t;
+      }
+      bar->set(d);
+    };
+  }
+  std::size_t total = 0;
+  ~LazyBar() {
+    if (bar) bar->finish();
+  }
+};
+
 int run_eval_retrieval(const EvalArgs& a) {
   RetrievalEvalOptions o;
   o.max_queries = a.max_queries;
@@ -44,13 +65,25 @@ int run_eval_retrieval(const EvalArgs& a) {
   o.analyze.sampling.count = a.samples;
   std::optional<fs::path> q;
   if (!a.query_data.empty()) q = a.query_data;
-  ProgressBar bar("analyzing", 1, !a.quiet);
-  std::unique_ptr<ProgressBar> real;
-  const RetrievalEvalResult r = evaluate_retrieval(a.library_data, q, o, [&](std::size_t d, std::size_t t) {
-    if (!real) real = std::make_unique<ProgressBar>("analyzing", t, !a.quiet);
-    real->set(d);
-  });
-  if (real) real->finish();
+  RetrievalEvalResult r;
+  {
+    LazyBar bar{a.quiet, nullptr};
+    r = evaluate_retrieval(a.library_data, q, o, bar.fn());
+  }
+  print(to_json(r), a.json);
+  return 0;
+}
+
+int run_eval_suggestion(const EvalArgs& a) {
+  SuggestionEvalOptions o;
+  o.max_queries = a.max_queries;
+  o.threads = a.threads;
+  o.analyze.sampling.count = a.samples;
+  SuggestionEvalResult r;
+  {
+    LazyBar bar{a.quiet, nullptr};
+    r = evaluate_suggestions(a.library_data, o, bar.fn());
+  }
   print(to_json(r), a.json);
   return 0;
 }
@@ -78,6 +111,11 @@ void register_eval_commands(CLI::App& app, Action& action) {
   CLI::App* ret = eval->add_subcommand("retrieval", "Retrieval: nn, ft, st, dcg of D3 beside the D2 baseline");
   add_common(ret, *ra);
   ret->callback([&action, ra] { action = [ra] { return run_eval_retrieval(*ra); }; });
+
+  auto sa = std::make_shared<EvalArgs>();
+  CLI::App* sug = eval->add_subcommand("suggestion", "Part completion: hit@4, hit@12, novelty@12, purity");
+  add_common(sug, *sa);
+  sug->callback([&action, sa] { action = [sa] { return run_eval_suggestion(*sa); }; });
 }
 
 }  // namespace inspire

@@ -46,12 +46,12 @@ int run_index(const IndexArgs& a) {
   bar.finish();
   if (a.json) {
     nlohmann::json j = {{"added", r.added},     {"updated", r.updated}, {"unchanged", r.unchanged},
-                        {"failed", r.failed},   {"seconds", r.seconds}, {"cpu_seconds_per_model", r.cpu_seconds_per_model},
+                        {"failed", r.failed}, {"upgraded", r.upgraded}, {"seconds", r.seconds}, {"cpu_seconds_per_model", r.cpu_seconds_per_model},
                         {"library", a.library}};
     std::cout << j.dump(2) << "\n";
   } else {
-    std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d failed in %.1f s (%.3f s per model per core)\n",
-                files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.failed, r.seconds,
+    std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d upgraded, %d failed in %.1f s (%.3f s per model per core)\n",
+                files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.failed, r.seconds,
                 r.cpu_seconds_per_model);
   }
   // Partial success is success; nothing usable at all is a failure.

@@ -25,8 +25,18 @@ ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options) {
   D2Options d2 = options.d2;
   d2.parallel = d2.parallel && options.parallel;
   a.d2 = d2_signature(a.samples, d2, options.quantize);
+  if (options.library_stages) run_library_stages(a, options);
   a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return a;
+}
+
+void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options) {
+  const SegmentationResult seg = segment_mesh(a.mesh, a.samples, options.segmentation);
+  a.segments.face_segment = seg.face_segment;
+  a.segments.sample_segment = seg.sample_segment;
+  LocalSignatureOptions lo = options.local;
+  if (!options.parallel) lo.threads = 1;
+  a.local = compute_local_signatures(a.samples, lo).signatures;
 }
 
 ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptions& options) {

@@ -9,8 +9,11 @@
 #include "descriptors/d2.h"
 #include "descriptors/d3.h"
 #include "descriptors/histogram_pyramid.h"
+#include "descriptors/local_signature.h"
 #include "descriptors/shape_diameter.h"
+#include "library/segment_labels.h"
 #include "sampling/sample_surface.h"
+#include "segmentation/segment_mesh.h"
 
 namespace inspire {
 
@@ -21,6 +24,10 @@ struct AnalyzeOptions {
   D2Options d2;                   // D2 baseline (Osada et al. 2002)
   QuantizeOptions quantize;       // storage of the signatures
   bool parallel = true;           // TBB inside one shape (off when the caller runs shapes in parallel)
+  bool library_stages = false;    // also segment (paper 3.1) and compute local signatures (3.2):
+                                  // what a library model needs to give suggestions
+  SegmentationOptions segmentation;   // with library_stages
+  LocalSignatureOptions local;        // with library_stages
 };
 
 // Everything computed for one shape. A value type.
@@ -30,8 +37,14 @@ struct ShapeAnalysis {
   SampleSet samples;    // N samples with normals, faces and normalized SDF
   Signature d3;         // quantized D3 pyramid
   Signature d2;         // quantized D2 pyramid
+  LocalSignatures local;    // with library_stages: one local signature per sample
+  SegmentLabels segments;   // with library_stages: segment of every face and sample
   double seconds = 0;   // single-thread wall time of analyze_mesh
 };
+
+// The library stages alone (segmentation and local signatures) on a mesh in unit-cube
+// coordinates whose samples already have SDF; fills a.local and a.segments.
+void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options);
 
 // Runs the pipeline on `mesh` (original coordinates). Throws InputError when the mesh has
 // no area to sample.

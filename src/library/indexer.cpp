@@ -10,6 +10,8 @@
 #include <system_error>
 
 #include "core/error.h"
+#include "geometry/normalize.h"
+#include "sampling/sample_blob.h"
 #include "io/load_mesh.h"
 #include "library/file_hash.h"
 #include "library/model_blobs.h"
@@ -55,6 +57,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     fs::path path;
     std::string hash;
     bool existed;
+    std::int64_t upgrade_id = 0;  // > 0: unchanged model that only lacks the library stages
   };
   std::vector<Job> jobs;
   std::mutex mu;
@@ -75,7 +78,14 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     }
     const auto rec = store.find_by_path(f.string());
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
-      ++result.unchanged;
+      const auto kinds = store.blob_kinds(rec->id);
+      const bool complete = !options.analyze.library_stages ||
+                            (std::count(kinds.begin(), kinds.end(), kBlobSegments) && std::count(kinds.begin(), kinds.end(), kBlobLocal));
+      if (complete) {
+        ++result.unchanged;
+        continue;
+      }
+      jobs.push_back({f, hash, true, rec->id});
       continue;
     }
     jobs.push_back({f, hash, rec.has_value()});
@@ -93,6 +103,27 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
   tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) {
     const Job& job = jobs[i];
     try {
+      if (job.upgrade_id > 0) {
+        // An old library: add segments and local signatures from the stored samples; the
+        // signatures already stored are not recomputed.
+        const auto t_up = std::chrono::steady_clock::now();
+        ShapeAnalysis a;
+        a.mesh = load_mesh(job.path).mesh;
+        const auto rec = store.find_by_id(job.upgrade_id);
+        apply_transform(a.mesh, rec->transform);
+        const auto blob = store.get_blob(job.upgrade_id, kBlobSamples);
+        if (!blob) throw InputError(job.path.string() + ": stored samples are missing; re-index with --force");
+        a.samples = samples_from_bytes(*blob);
+        run_library_stages(a, per_shape);
+        store.add_blobs(job.upgrade_id, {{kBlobLocal, a.local.to_bytes()}, {kBlobSegments, segment_labels_to_bytes(a.segments)}});
+        std::lock_guard<std::mutex> lock(mu);
+        ++result.upgraded;
+        cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();
+        ++analyzed;
+        const std::size_t d = ++done;
+        if (progress) progress(d, total);
+        return;
+      }
       LoadMeshResult loaded = load_mesh(job.path);
       ModelRecord rec;
       rec.path = job.path.string();

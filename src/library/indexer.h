@@ -11,6 +11,7 @@
 namespace inspire {
 
 struct IndexOptions {
+  IndexOptions() { analyze.library_stages = true; }
   AnalyzeOptions analyze;   // per-model pipeline settings (samples, SDF, signatures, segments)
   int threads = 0;          // worker threads (0 = all cores)
   bool force = false;       // re-analyze files even when their hash is unchanged

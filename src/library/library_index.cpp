@@ -72,7 +72,7 @@ SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& qu
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
   std::vector<int> rank(static_cast<std::size_t>(size()), 0);
   for (std::size_t k = 0; k < order.size(); ++k) rank[static_cast<std::size_t>(order[k])] = static_cast<int>(k) + 1;
-  const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(std::max(options.candidates, options.top)));
+  const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(std::max(options.candidates > 0 ? options.candidates : 3 * options.top, options.top)));
   order.resize(pool);
   std::vector<float> relevance(pool);
   for (std::size_t k = 0; k < pool; ++k) relevance[k] = sim[static_cast<std::size_t>(order[k])];

@@ -16,7 +16,10 @@ namespace inspire {
 struct SearchOptions {
   int top = 12;                  // results to return
   float lambda = 0.3f;           // MMR diversity coefficient (paper: 0.3); 1 = plain ranking
-  int candidates = 100;          // how many of the best-ranked models MMR may reorder
+  int candidates = 0;            // how many of the best-ranked models MMR may reorder; 0 = 3 * top.
+                                 // The paper leaves the pool open; with lambda 0.3 a pool of 100
+                                 // let MMR promote models ranked ~90th on the demo library, while
+                                 // 3 * top keeps every pick within the relevant head of the ranking.
   bool use_d2 = false;           // rank by the D2 baseline instead of D3
   std::int64_t exclude_id = -1;  // leave this model out (leave-one-out queries)
 };

@@ -9,6 +9,8 @@ BlobMap model_blobs(const ShapeAnalysis& a) {
   b[kBlobD3] = a.d3.to_bytes();
   b[kBlobD2] = a.d2.to_bytes();
   b[kBlobSamples] = samples_to_bytes(a.samples);
+  if (!a.local.empty()) b[kBlobLocal] = a.local.to_bytes();
+  if (!a.segments.face_segment.empty()) b[kBlobSegments] = segment_labels_to_bytes(a.segments);
   return b;
 }
 

@@ -10,6 +10,8 @@ namespace inspire {
 inline constexpr const char* kBlobD3 = "d3";            // Signature::to_bytes of the D3 pyramid
 inline constexpr const char* kBlobD2 = "d2";            // Signature::to_bytes of the D2 pyramid
 inline constexpr const char* kBlobSamples = "samples";  // samples_to_bytes (with SDF)
+inline constexpr const char* kBlobLocal = "local";      // LocalSignatures::to_bytes, one per sample
+inline constexpr const char* kBlobSegments = "segments";  // segment_labels_to_bytes (faces, samples)
 
 // The blobs of one analyzed shape.
 BlobMap model_blobs(const ShapeAnalysis& analysis);

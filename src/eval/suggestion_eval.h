@@ -1,0 +1,45 @@
+// `inspire eval suggestion`: part completion on a labeled library (BRIEF.md "How we measure
+// quality"): cut every labeled part covering 2%-50% of a model out of it, ask for
+// suggestions with the model left out of the library, and check whether the missing part
+// comes back.
+#pragma once
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "core/progress.h"
+#include "library/analyze.h"
+#include "suggest/suggest.h"
+
+namespace inspire {
+
+struct SuggestionEvalOptions {
+  AnalyzeOptions analyze;   // per-model pipeline (library_stages is forced on for the library)
+  SuggestOptions suggest;   // suggestion settings under test
+  int max_queries = 0;      // > 0: run only this many tests, spread evenly (reproducible)
+  int threads = 0;          // analysis threads (0 = all cores)
+  float min_label_share = 0.02f;  // labels covering less of the model's area are not tested
+  float max_label_share = 0.50f;  // ... nor more
+};
+
+struct SuggestionEvalResult {
+  double hit_at_4 = 0;        // share of tests with a right suggestion among the first 4
+  double hit_at_12 = 0;       // ... among the first 12
+  double novelty_at_12 = 0;   // share of the first 12 suggestions whose label is not on the cut query
+  double purity = 0;          // mean share of a suggestion's area covered by its majority label
+  double seconds_per_query = 0;  // median wall time of one suggestion request
+  double mean_suggestions = 0;   // suggestions per test
+  int count = 0;              // tests run
+  int library_models = 0;
+  double index_s_per_model = 0;  // library analysis incl. segmentation and local signatures
+  nlohmann::json per_class;   // {"Class": {"hit_at_4", "hit_at_12", "count"}}
+};
+
+// Throws InputError for a missing folder or one without labeled meshes.
+SuggestionEvalResult evaluate_suggestions(const std::filesystem::path& library_dir, const SuggestionEvalOptions& options,
+                                          const ProgressFn& progress = {});
+
+nlohmann::json to_json(const SuggestionEvalResult& r);
+
+}  // namespace inspire

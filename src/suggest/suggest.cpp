@@ -1,0 +1,193 @@
+#include "suggest/suggest.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <numeric>
+
+#include "core/error.h"
+
+namespace inspire {
+
+namespace {
+
+float median(std::vector<float> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+struct Feedback {
+  std::vector<Signature> liked, disliked;
+};
+
+float max_similarity(const Signature& s, const std::vector<Signature>& set) {
+  float best = 0;
+  for (const Signature& t : set)
+    if (s.compatible(t)) best = std::max(best, signature_similarity(s, t));
+  return best;
+}
+
+}  // namespace
+
+Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
+  SampleSet sub;
+  std::vector<int> idx;
+  for (int i = 0; i < samples.size(); ++i)
+    if (sample_segment[static_cast<std::size_t>(i)] == segment) idx.push_back(i);
+  if (idx.size() < 2) return {};
+  sub.P.resize(static_cast<Eigen::Index>(idx.size()), 3);
+  sub.sdf.resize(idx.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    sub.P.row(static_cast<Eigen::Index>(k)) = samples.P.row(idx[k]);
+    sub.sdf[k] = samples.sdf[static_cast<std::size_t>(idx[k])];
+  }
+  sub.N = MatX3f::Zero(sub.P.rows(), 3);
+  sub.face.assign(idx.size(), 0);
+  D3Options o;
+  o.bins = 16;  // segments have few samples: a coarser base keeps the histogram populated
+  o.distance_normalization = DistanceNormalization::kMaxPairwise;  // shape, not size or place
+  o.parallel = false;
+  return d3_signature(sub, o);
+}
+
+SuggestQuery prepare_query(ShapeAnalysis analysis, const SuggestOptions& options) {
+  SuggestQuery q;
+  q.local = compute_local_signatures(analysis.samples, options.local).signatures;
+  q.analysis = std::move(analysis);
+  return q;
+}
+
+std::pair<int, int> parse_suggestion_id(const std::string& id, const SuggestionLibrary& library) {
+  const auto dot = id.find('.');
+  char* end = nullptr;
+  if (dot == std::string::npos || dot == 0 || dot + 1 >= id.size())
+    throw InputError("suggestion id '" + id + "' is malformed (expected <model id>.<segment>, e.g. 12.3)");
+  const long long model_id = std::strtoll(id.c_str(), &end, 10);
+  if (end != id.c_str() + dot) throw InputError("suggestion id '" + id + "' is malformed (model id is not a number)");
+  const long seg = std::strtol(id.c_str() + dot + 1, &end, 10);
+  if (*end != '\0' || seg < 0) throw InputError("suggestion id '" + id + "' is malformed (segment is not a number)");
+  for (int i = 0; i < library.size(); ++i) {
+    if (library.index().models()[static_cast<std::size_t>(i)].id != model_id) continue;
+    if (seg >= library.model(i).num_segments)
+      throw InputError("suggestion id '" + id + "': model " + std::to_string(model_id) + " has no segment " + std::to_string(seg));
+    return {i, static_cast<int>(seg)};
+  }
+  throw InputError("suggestion id '" + id + "' does not exist in this library (no model " + std::to_string(model_id) + ")");
+}
+
+SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& library, const SuggestOptions& o,
+                      const SuggestionStream& stream) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SuggestResult result;
+  Feedback fb;
+  for (const auto* list : {&o.more_like, &o.fewer_like})
+    for (const std::string& id : *list) {
+      const auto [mi, seg] = parse_suggestion_id(id, library);
+      const SuggestionModel& m = library.model(mi);
+      (list == &o.more_like ? fb.liked : fb.disliked).push_back(segment_signature(m.samples, m.sample_segment, seg));
+    }
+  if (library.size() == 0) {
+    result.reason = "the library has no models with segments and local signatures";
+    return result;
+  }
+  if (query.local.empty()) {
+    result.reason = "the query has no surface samples";
+    return result;
+  }
+
+  // Retrieval (paper section 2): rank by D3, then diversify the head of the ranking by MMR.
+  const LibraryIndex& index = library.index();
+  const std::vector<float> sim = index.scan(query.analysis.d3);
+  std::vector<int> order;
+  for (int i = 0; i < index.size(); ++i)
+    if (index.models()[static_cast<std::size_t>(i)].id != o.exclude_model) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
+  order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
+  std::vector<float> relevance;
+  for (int i : order) relevance.push_back(sim[static_cast<std::size_t>(i)]);
+  MmrOptions mmr;
+  mmr.lambda = o.lambda;
+  mmr.count = static_cast<int>(order.size());
+  const std::vector<int> walk = mmr_diversify(order, relevance, [&](int a, int b) {
+    return signature_similarity(index.d3(a), index.d3(b));
+  }, mmr);
+
+  // Correspondence (paper section 3.2) and suggestions (section 3) per retrieved model.
+  const CorrespondenceIndex correspondence(query.local, o.correspondence);
+  int giving = 0;
+  for (std::size_t r = 0; r < walk.size() && giving < o.models; ++r) {
+    const auto tm = std::chrono::steady_clock::now();
+    const int mi = walk[r];
+    const SuggestionModel& m = library.model(mi);
+    SuggestModelReport report;
+    report.model_index = mi;
+    report.model_rank = static_cast<int>(r) + 1;
+    std::vector<Suggestion> fresh;
+    if (m.local.size() == m.samples.size() && m.local.size() > 0 && m.local.compatible(query.local)) {
+      const CorrespondenceResult cr = correspondence.match(m.local);
+      const float med = median(cr.score);
+      std::vector<double> sum(static_cast<std::size_t>(m.num_segments), 0.0);
+      std::vector<int> cnt(static_cast<std::size_t>(m.num_segments), 0);
+      for (int i = 0; i < m.samples.size(); ++i) {
+        const int s = m.sample_segment[static_cast<std::size_t>(i)];
+        if (s < 0 || s >= m.num_segments) continue;
+        sum[static_cast<std::size_t>(s)] += cr.score[static_cast<std::size_t>(i)];
+        cnt[static_cast<std::size_t>(s)]++;
+      }
+      std::vector<std::pair<float, int>> cands;
+      for (int s = 0; s < m.num_segments; ++s) {
+        const float share = m.segment_share[static_cast<std::size_t>(s)];
+        if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share || share > o.max_segment_share) continue;
+        const float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
+        if (med > 0 && mean < o.relative_threshold * med) cands.push_back({mean, s});
+      }
+      std::sort(cands.begin(), cands.end());
+      for (const auto& [mean, s] : cands) {
+        if (static_cast<int>(fresh.size()) >= o.max_per_model) break;
+        Suggestion sg;
+        sg.signature = segment_signature(m.samples, m.sample_segment, s);
+        if (sg.signature.empty()) continue;
+        // Duplicates of earlier suggestions (this model's or earlier models') are dropped.
+        bool dup = max_similarity(sg.signature, fb.disliked) >= o.duplicate_similarity;
+        for (const auto* list : {&result.suggestions, &fresh})
+          for (const Suggestion& e : *list)
+            dup = dup || signature_similarity(sg.signature, e.signature) >= o.duplicate_similarity;
+        if (dup) continue;
+        sg.model_index = mi;
+        sg.model_id = index.models()[static_cast<std::size_t>(mi)].id;
+        sg.segment = s;
+        sg.id = std::to_string(sg.model_id) + "." + std::to_string(s);
+        sg.score = mean;
+        sg.novelty = std::clamp(1.0f - mean / med, 0.0f, 1.0f);
+        sg.retrieval_similarity = sim[static_cast<std::size_t>(mi)];
+        sg.model_rank = report.model_rank;
+        sg.share = m.segment_share[static_cast<std::size_t>(s)];
+        sg.rank_score = sg.novelty * sg.retrieval_similarity;
+        if (!fb.liked.empty()) sg.rank_score *= 1.0f + o.feedback_weight * max_similarity(sg.signature, fb.liked);
+        if (!fb.disliked.empty())
+          sg.rank_score *= std::max(0.0f, 1.0f - o.feedback_weight * max_similarity(sg.signature, fb.disliked));
+        for (int f = 0; f < static_cast<int>(m.face_segment.size()); ++f)
+          if (m.face_segment[static_cast<std::size_t>(f)] == s) sg.faces.push_back(f);
+        fresh.push_back(std::move(sg));
+      }
+    }
+    report.suggestions = static_cast<int>(fresh.size());
+    report.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tm).count();
+    if (stream) stream(report, fresh);
+    if (!fresh.empty()) ++giving;
+    result.models.push_back(report);
+    for (auto& s : fresh) result.suggestions.push_back(std::move(s));
+  }
+  std::stable_sort(result.suggestions.begin(), result.suggestions.end(),
+                   [](const Suggestion& a, const Suggestion& b) { return a.rank_score > b.rank_score; });
+  for (std::size_t k = 0; k < result.suggestions.size(); ++k) result.suggestions[k].rank = static_cast<int>(k) + 1;
+  if (result.suggestions.empty())
+    result.reason = "no retrieved model has a segment that the query lacks (" + std::to_string(result.models.size()) +
+                    " models examined)";
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+}  // namespace inspire

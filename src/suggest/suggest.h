@@ -1,0 +1,95 @@
+// Part suggestions (paper sections 3 and 4.1; BRIEF.md online steps 2-5): retrieve library
+// models of similar gross structure, diversify them, score every sample of each retrieved
+// model by its best correspondence to the query, and offer the segments whose mean score is
+// low (parts the query lacks). Duplicates of earlier suggestions are dropped by comparing
+// segment signatures; the walk goes down the diversified list until `models` models have
+// given suggestions.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "descriptors/histogram_pyramid.h"
+#include "library/analyze.h"
+#include "search/correspondence.h"
+#include "suggest/suggestion_library.h"
+
+namespace inspire {
+
+struct SuggestOptions {
+  int models = 12;              // library models that must give suggestions (paper: 12)
+  int max_models_scanned = 60;  // give up after this many retrieved models
+  float lambda = 0.3f;          // MMR diversity of the retrieval list (paper: 0.3)
+  // A segment is a suggestion when its mean correspondence score is below
+  // relative_threshold times the model's median sample score (the paper says only "below a
+  // threshold"; a threshold relative to the model's own typical score works across models
+  // whose scores differ in level).
+  float relative_threshold = 0.8f;
+  float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
+  float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
+  int max_per_model = 4;            // at most this many suggestions from one model
+  float duplicate_similarity = 0.9f;  // segment signatures at least this similar are duplicates
+  std::vector<std::string> more_like;   // suggestion ids: prefer suggestions similar to these
+  std::vector<std::string> fewer_like;  // suggestion ids: suppress suggestions similar to these
+  float feedback_weight = 1.0f;     // strength of more_like / fewer_like on the ranking
+  std::int64_t exclude_model = -1;  // leave this library model out (evaluation)
+  CorrespondenceIndexOptions correspondence;  // approximate search settings
+  LocalSignatureOptions local;      // must match the library's local signatures
+};
+
+// One suggestion: a segment of a library model.
+struct Suggestion {
+  std::string id;             // "<model id>.<segment>": stable for a given library
+  int model_index = 0;        // position in the library index
+  std::int64_t model_id = 0;  // library model id
+  int segment = 0;            // segment number in that model
+  float score = 0;            // mean correspondence of the segment's samples (low = novel)
+  float novelty = 0;          // 1 - score / model median score, in [0, 1]
+  float retrieval_similarity = 0;  // D3 similarity of its model to the query
+  float rank_score = 0;       // what the page is sorted by (higher first)
+  int rank = 0;               // 1-based position on the page
+  int model_rank = 0;         // position of its model in the diversified retrieval list
+  float share = 0;            // share of the model's surface
+  std::vector<int> faces;     // the model's faces that make up the segment
+  Signature signature;        // the segment's D3 signature (duplicate / feedback tests)
+};
+
+struct SuggestModelReport {
+  int model_index = 0;
+  int model_rank = 0;              // position in the diversified retrieval list (1-based)
+  int suggestions = 0;             // how many it gave (0 = rejected)
+  double ms = 0;                   // time spent on it
+};
+
+struct SuggestResult {
+  std::vector<Suggestion> suggestions;     // ranked page
+  std::vector<SuggestModelReport> models;  // every model looked at, in order
+  std::string reason;                      // why there are none, when there are none
+  double seconds = 0;                      // wall time
+};
+
+// Called as soon as each model is done, with that model's new suggestions (possibly none).
+using SuggestionStream = std::function<void(const SuggestModelReport&, const std::vector<Suggestion>&)>;
+
+// Query side of the pipeline: samples with SDF and global signatures (analyze_mesh), plus
+// the local signatures.
+struct SuggestQuery {
+  ShapeAnalysis analysis;
+  LocalSignatures local;
+};
+SuggestQuery prepare_query(ShapeAnalysis analysis, const SuggestOptions& options = {});
+
+// Suggestions for `query`. Unknown ids in more_like / fewer_like throw InputError naming the id.
+SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& library, const SuggestOptions& options = {},
+                      const SuggestionStream& stream = {});
+
+// Parses "<model id>.<segment>"; throws InputError for a malformed id or one this library
+// does not have.
+std::pair<int, int> parse_suggestion_id(const std::string& id, const SuggestionLibrary& library);
+
+// D3 signature of the samples of one segment (distances normalized by the segment's own
+// extent), used to compare suggestions with each other.
+Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment);
+
+}  // namespace inspire
