@@ -86,7 +86,8 @@ foreach(dir ${test_areas})
       get_filename_component(tname ${t} NAME_WE)
       add_executable(${tname} ${t} ${CMAKE_SOURCE_DIR}/tests/test_util.cpp)
       target_include_directories(${tname} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
-      target_link_libraries(${tname} PRIVATE inspire_${area} GTest::gtest_main)
+      # inspire_synth: every test may build part-labeled models in code.
+      target_link_libraries(${tname} PRIVATE inspire_${area} inspire_synth GTest::gtest_main)
       target_compile_definitions(${tname} PRIVATE
         INSPIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" INSPIRE_BINARY_DIR="${CMAKE_BINARY_DIR}"
         INSPIRE_EXE="$<TARGET_FILE:inspire>")

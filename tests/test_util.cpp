@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <unistd.h>
+
+#include <algorithm>
 #include <map>
 #include <mutex>
 #include <string>
@@ -89,6 +92,34 @@ std::optional<std::filesystem::path> lpsb_dir() {
   const std::string cmd = "tar --zstd -xf '" + tar.string() + "' -C '" + out.string() + "'";
   if (std::system(cmd.c_str()) != 0 || !fs::exists(dir / "Airplane")) return std::nullopt;
   return dir;
+}
+
+std::optional<std::filesystem::path> lpsb_subset(int per_class) {
+  namespace fs = std::filesystem;
+  const auto dir = lpsb_dir();
+  if (!dir) return std::nullopt;
+  const fs::path out = fs::path(INSPIRE_BINARY_DIR) / "data" / ("lpsb_subset_" + std::to_string(per_class) + "_" +
+                                                                std::to_string(::getpid()));
+  fs::remove_all(out);
+  std::vector<fs::path> classes;
+  for (const auto& e : fs::directory_iterator(*dir))
+    if (e.is_directory()) classes.push_back(e.path());
+  std::sort(classes.begin(), classes.end());
+  for (const fs::path& c : classes) {
+    std::vector<fs::path> meshes;
+    for (const auto& e : fs::directory_iterator(c))
+      if (e.path().extension() == ".off") meshes.push_back(e.path());
+    std::sort(meshes.begin(), meshes.end());
+    fs::create_directories(out / c.filename());
+    for (int k = 0; k < per_class && k < static_cast<int>(meshes.size()); ++k) {
+      const fs::path& m = meshes[static_cast<std::size_t>(k)];
+      const std::string stem = m.stem().string();
+      fs::create_symlink(m, out / c.filename() / m.filename());
+      for (const std::string extra : {stem + "_labels.txt", stem + "_seg"})
+        if (fs::exists(c / extra)) fs::create_symlink(c / extra, out / c.filename() / extra);
+    }
+  }
+  return out;
 }
 
 }  // namespace inspire::test

@@ -18,5 +18,9 @@ Mesh merge(const Mesh& a, const Mesh& b);
 // The unpacked labeled library (build/data/lpsb), unpacking ../shared/data/lpsb-dev.tar.zst
 // into the build tree when needed; nullopt when the archive is absent.
 std::optional<std::filesystem::path> lpsb_dir();
+// A folder of symbolic links to the first `per_class` models of every class of the labeled
+// library (with their label files and segmentations), for small real-data checks; nullopt
+// when the data is absent.
+std::optional<std::filesystem::path> lpsb_subset(int per_class);
 
 }  // namespace inspire::test

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <numeric>
 
@@ -10,13 +11,6 @@
 namespace inspire {
 
 namespace {
-
-float median(std::vector<float> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 struct Feedback {
   std::vector<Signature> liked, disliked;
@@ -127,7 +121,6 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     std::vector<Suggestion> fresh;
     if (m.local.size() == m.samples.size() && m.local.size() > 0 && m.local.compatible(query.local)) {
       const CorrespondenceResult cr = correspondence.match(m.local);
-      const float med = median(cr.score);
       std::vector<double> sum(static_cast<std::size_t>(m.num_segments), 0.0);
       std::vector<int> cnt(static_cast<std::size_t>(m.num_segments), 0);
       for (int i = 0; i < m.samples.size(); ++i) {
@@ -136,13 +129,19 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         sum[static_cast<std::size_t>(s)] += cr.score[static_cast<std::size_t>(i)];
         cnt[static_cast<std::size_t>(s)]++;
       }
+      // Eligible segments and their mean scores; the best-matched one stands for "what the
+      // query has" (see SuggestOptions::relative_threshold).
       std::vector<std::pair<float, int>> cands;
+      float top = 0;
       for (int s = 0; s < m.num_segments; ++s) {
         const float share = m.segment_share[static_cast<std::size_t>(s)];
-        if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share || share > o.max_segment_share) continue;
+        if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share) continue;
         const float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
-        if (med > 0 && mean < o.relative_threshold * med) cands.push_back({mean, s});
+        top = std::max(top, mean);
+        if (share <= o.max_segment_share) cands.push_back({mean, s});
       }
+      cands.erase(std::remove_if(cands.begin(), cands.end(), [&](const auto& c) { return !(c.first < o.relative_threshold * top); }),
+                  cands.end());
       std::sort(cands.begin(), cands.end());
       for (const auto& [mean, s] : cands) {
         if (static_cast<int>(fresh.size()) >= o.max_per_model) break;
@@ -160,7 +159,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         sg.segment = s;
         sg.id = std::to_string(sg.model_id) + "." + std::to_string(s);
         sg.score = mean;
-        sg.novelty = std::clamp(1.0f - mean / med, 0.0f, 1.0f);
+        sg.novelty = std::clamp(1.0f - mean / top, 0.0f, 1.0f);
         sg.retrieval_similarity = sim[static_cast<std::size_t>(mi)];
         sg.model_rank = report.model_rank;
         sg.share = m.segment_share[static_cast<std::size_t>(s)];

@@ -22,10 +22,12 @@ struct SuggestOptions {
   int max_models_scanned = 60;  // give up after this many retrieved models
   float lambda = 0.3f;          // MMR diversity of the retrieval list (paper: 0.3)
   // A segment is a suggestion when its mean correspondence score is below
-  // relative_threshold times the model's median sample score (the paper says only "below a
-  // threshold"; a threshold relative to the model's own typical score works across models
-  // whose scores differ in level).
-  float relative_threshold = 0.8f;
+  // relative_threshold times the mean score of the model's best-matched segment. The paper
+  // says only "below a threshold"; scores differ in level from model to model (a model of
+  // another class matches everything less well), so the threshold is relative to the part
+  // of the model that the query evidently has. On a chair missing its legs, the source
+  // chair's legs score 0.80-0.87 of its seat's score, hence 0.9.
+  float relative_threshold = 0.9f;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
@@ -45,7 +47,7 @@ struct Suggestion {
   std::int64_t model_id = 0;  // library model id
   int segment = 0;            // segment number in that model
   float score = 0;            // mean correspondence of the segment's samples (low = novel)
-  float novelty = 0;          // 1 - score / model median score, in [0, 1]
+  float novelty = 0;          // 1 - score / best-matched segment's score of its model, in [0, 1]
   float retrieval_similarity = 0;  // D3 similarity of its model to the query
   float rank_score = 0;       // what the page is sorted by (higher first)
   int rank = 0;               // 1-based position on the page

@@ -1,0 +1,181 @@
+// Suggestion engine on small libraries built in code from the generator's part-labeled
+// models: a shape missing a part gets it back, an identical shape gets nothing from itself,
+// feedback moves the ranking, and bad ids are refused.
+#include "suggest/suggest.h"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "core/error.h"
+#include "synth/generator.h"
+
+using namespace inspire;
+
+namespace {
+
+struct Built {
+  std::vector<Mesh> meshes;
+  std::vector<std::vector<std::string>> labels;
+  std::unique_ptr<SuggestionLibrary> library;
+};
+
+// `count` models of each class, analyzed with segmentation and local signatures.
+Built build_library(const std::vector<std::string>& classes, int count) {
+  Built b;
+  std::vector<ModelRecord> records;
+  std::vector<Signature> d3, d2;
+  std::vector<SuggestionModel> models;
+  AnalyzeOptions ao;
+  ao.library_stages = true;
+  ao.sampling.count = 2000;
+  for (const auto& cls : classes)
+    for (int k = 0; k < count; ++k) {
+      std::vector<std::string> labels;
+      Mesh m = generate_model(cls, k, 2010, &labels);
+      ShapeAnalysis a = analyze_mesh(m, ao);
+      ModelRecord rec;
+      rec.id = static_cast<std::int64_t>(records.size()) + 1;
+      rec.class_name = cls;
+      rec.path = cls + std::to_string(k);
+      rec.faces = m.num_faces();
+      records.push_back(rec);
+      d3.push_back(a.d3);
+      d2.push_back(a.d2);
+      SuggestionModel sm;
+      sm.samples = a.samples;
+      sm.local = a.local;
+      sm.face_segment = a.segments.face_segment;
+      sm.sample_segment = a.segments.sample_segment;
+      finish_segment_stats(sm);
+      models.push_back(std::move(sm));
+      b.meshes.push_back(std::move(m));
+      b.labels.push_back(std::move(labels));
+    }
+  b.library = std::make_unique<SuggestionLibrary>(LibraryIndex::from_signatures(records, d3, d2), std::move(models));
+  return b;
+}
+
+Mesh without_label(const Mesh& m, const std::vector<std::string>& labels, const std::string& drop) {
+  Mesh q;
+  q.V = m.V;
+  std::vector<Eigen::Vector3i> f;
+  for (int i = 0; i < m.num_faces(); ++i)
+    if (labels[static_cast<std::size_t>(i)] != drop) f.push_back(m.F.row(i));
+  q.F.resize(static_cast<Eigen::Index>(f.size()), 3);
+  for (std::size_t i = 0; i < f.size(); ++i) q.F.row(static_cast<Eigen::Index>(i)) = f[i];
+  q.face_node.assign(f.size(), 0);
+  q.nodes = {"q"};
+  return q;
+}
+
+// Share of a suggestion's faces that carry `label` in its model.
+double label_share(const std::vector<std::vector<std::string>>& labels, const Suggestion& s, const std::string& label) {
+  int n = 0;
+  for (int f : s.faces) n += labels[static_cast<std::size_t>(s.model_index)][static_cast<std::size_t>(f)] == label;
+  return s.faces.empty() ? 0 : static_cast<double>(n) / static_cast<double>(s.faces.size());
+}
+
+const Built& library() {
+  static Built b = build_library({"Airplane", "Chair"}, 3);
+  return b;
+}
+
+SuggestResult suggest_for(const Mesh& q, SuggestOptions o = {}) {
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  return suggest(prepare_query(analyze_mesh(q, ao), o), *library().library, o);
+}
+
+}  // namespace
+
+TEST(Suggest, ShapeMissingAPartGetsItBackFromItsSourceModel) {
+  // Three airplanes and one chair; the chair without its legs must get its legs back from
+  // the chair. (With other chairs in the library their legs may come first, and the source's
+  // are then dropped as duplicates, as they should be.)
+  const Built b = build_library({"Airplane"}, 3);
+  Built lib = build_library({"Chair"}, 1);
+  std::vector<ModelRecord> records = b.library->index().models();
+  std::vector<Signature> d3, d2;
+  std::vector<SuggestionModel> models;
+  for (int i = 0; i < b.library->size(); ++i) {
+    d3.push_back(b.library->index().d3(i));
+    d2.push_back(b.library->index().d2(i));
+    models.push_back(b.library->model(i));
+  }
+  ModelRecord chair = lib.library->index().models()[0];
+  chair.id = 4;
+  records.push_back(chair);
+  d3.push_back(lib.library->index().d3(0));
+  d2.push_back(lib.library->index().d2(0));
+  models.push_back(lib.library->model(0));
+  const SuggestionLibrary four(LibraryIndex::from_signatures(records, d3, d2), std::move(models));
+  std::vector<std::vector<std::string>> labels = b.labels;  // per model index
+  labels.push_back(lib.labels[0]);
+  const Mesh q = without_label(lib.meshes[0], lib.labels[0], "leg");
+  SuggestOptions o;
+  o.lambda = 1.0f;
+  o.models = 4;
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  const SuggestResult r = suggest(prepare_query(analyze_mesh(q, ao), o), four, o);
+  bool found = false;
+  for (const Suggestion& s : r.suggestions)
+    if (s.model_index == 3 && label_share(labels, s, "leg") > 0.8) found = true;
+  EXPECT_TRUE(found) << r.suggestions.size() << " suggestions; reason: " << r.reason;
+}
+
+TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
+  const Built& b = library();
+  SuggestOptions o;
+  o.lambda = 1.0f;
+  o.models = 1;
+  o.max_models_scanned = 1;  // only the best match, which is the shape itself
+  const SuggestResult r = suggest_for(b.meshes[4], o);
+  ASSERT_FALSE(r.models.empty());
+  EXPECT_EQ(r.models[0].model_index, 4);
+  EXPECT_EQ(r.models[0].suggestions, 0);
+  EXPECT_FALSE(r.reason.empty());
+}
+
+TEST(Suggest, FeedbackChangesTheRanking) {
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
+  SuggestOptions o;
+  o.models = 6;
+  const SuggestResult base = suggest_for(q, o);
+  ASSERT_GE(base.suggestions.size(), 2u);
+  const Suggestion& last = base.suggestions.back();
+  // More like the last one: it (or one like it) rises.
+  SuggestOptions more = o;
+  more.more_like = {last.id};
+  const SuggestResult rm = suggest_for(q, more);
+  int pos = -1;
+  for (std::size_t k = 0; k < rm.suggestions.size(); ++k)
+    if (rm.suggestions[k].id == last.id) pos = static_cast<int>(k);
+  ASSERT_GE(pos, 0);
+  EXPECT_LT(pos, static_cast<int>(base.suggestions.size()) - 1);
+  // Fewer like the first one: it is gone.
+  SuggestOptions fewer = o;
+  fewer.fewer_like = {base.suggestions.front().id};
+  const SuggestResult rf = suggest_for(q, fewer);
+  for (const Suggestion& s : rf.suggestions) EXPECT_NE(s.id, base.suggestions.front().id);
+}
+
+TEST(Suggest, BadIdsAndEmptyLibrary) {
+  const Built& b = library();
+  EXPECT_THROW(parse_suggestion_id("nonsense", *b.library), InputError);
+  EXPECT_THROW(parse_suggestion_id("999.0", *b.library), InputError);
+  EXPECT_THROW(parse_suggestion_id("1.999", *b.library), InputError);
+  EXPECT_THROW(parse_suggestion_id("1.", *b.library), InputError);
+  EXPECT_EQ(parse_suggestion_id("2.0", *b.library).first, 1);
+  SuggestOptions o;
+  o.more_like = {"42.7"};
+  EXPECT_THROW(suggest_for(b.meshes[0], o), InputError);
+  const SuggestionLibrary empty(LibraryIndex::from_signatures({}, {}, {}), {});
+  AnalyzeOptions ao;
+  ao.sampling.count = 500;
+  const SuggestResult r = suggest(prepare_query(analyze_mesh(b.meshes[0], ao)), empty);
+  EXPECT_TRUE(r.suggestions.empty());
+  EXPECT_FALSE(r.reason.empty());
+}
