@@ -115,7 +115,7 @@ std::optional<std::filesystem::path> lpsb_subset(int per_class) {
       const fs::path& m = meshes[static_cast<std::size_t>(k)];
       const std::string stem = m.stem().string();
       fs::create_symlink(m, out / c.filename() / m.filename());
-      for (const std::string extra : {stem + "_labels.txt", stem + "_seg"})
+      for (const std::string& extra : {stem + "_labels.txt", stem + "_seg"})
         if (fs::exists(c / extra)) fs::create_symlink(c / extra, out / c.filename() / extra);
     }
   }

@@ -22,6 +22,7 @@ int run_cli(int argc, char** argv) {
   register_eval_commands(app, action);
   register_demo_commands(app, action);
   register_suggest_commands(app, action);
+  register_segment_commands(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

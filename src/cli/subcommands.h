@@ -16,6 +16,7 @@ void register_library_commands(CLI::App& app, Action& action);  // index, search
 void register_eval_commands(CLI::App& app, Action& action);     // eval retrieval|...
 void register_demo_commands(CLI::App& app, Action& action);     // generate-library, demo
 void register_suggest_commands(CLI::App& app, Action& action);  // suggest
+void register_segment_commands(CLI::App& app, Action& action);  // segment, render
 
 // Shared flag helpers.
 bool stderr_is_terminal();

@@ -8,8 +8,10 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <atomic>
-#include <chrono>
+#include <ctime>
 #include <cmath>
+#include <cstring>
+#include <functional>
 #include <limits>
 #include <mutex>
 #include <random>
@@ -21,7 +23,12 @@ namespace inspire {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+// Thread CPU time in ms (the stats are single-core work, unaffected by other processes).
+double cpu_now_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
 
 template <class Fn>
 void parallel_blocks(int n, int threads, int grain, const Fn& fn) {
@@ -50,45 +57,95 @@ void check_compatible(const LocalSignatures& model, const LocalSignatures& query
 }
 
 // ---------------------------------------------------------------------------------------------
-// Feature map: per part, sqrt(w_l / W) * sqrt(count / Q) for every stored value of level l, so
-// that <phi_a, phi_b> + w_top / W is the pyramid-weighted Bhattacharyya coefficient.
+// Feature map: per part, sqrt(w_l / W) * psi(count / Q) for every stored value of level l, psi a
+// feature map of min(x, y) (FeatureTable), so that <phi_a, phi_b> + w_top / W approximates the
+// pyramid match.
 
 struct PartMap {
   std::size_t begin = 0, end = 0;  // range of the part in a signature row
-  std::vector<float> scale;        // per stored value (end - begin): sqrt(w / (W Q)), 0 on padding
+  std::vector<float> scale;        // per stored value (end - begin): sqrt(w / W), 0 on padding
   float top = 0;                   // w_top / W: the implicit 1 x 1 level
 };
 
-PartMap part_map(const LocalSignatures& s, bool spin) {
+// Levels beyond the first `levels` (0: all) get scale 0, i.e. are left out of the features.
+PartMap part_map(const LocalSignatures& s, bool spin, int levels) {
   PartMap m;
   m.begin = spin ? 0 : s.spin_padded();
   m.end = spin ? s.spin_padded() : s.stride();
   const double W = spin ? s.spin_weight_total() : s.hist_weight_total();
   const double top = spin ? s.spin_weight_top() : s.hist_weight_top();
   m.scale.resize(m.end - m.begin);
-  for (std::size_t k = m.begin; k < m.end; ++k)
-    m.scale[k - m.begin] = static_cast<float>(std::sqrt(s.weights()[k] / (W * LocalSignatures::kQuant)));
-  m.top = static_cast<float>(top / W);
+  // Values of level l carry weight w_l; the levels are stored finest first, so the level index
+  // changes where the weight does.
+  int level = 0;
+  double dropped = 0;  // weight of the levels left out: counted as fully matched (coarse levels
+                       // of similar samples nearly are)
+  std::int16_t prev = s.weights()[m.begin];
+  for (std::size_t k = m.begin; k < m.end; ++k) {
+    const std::int16_t w = s.weights()[k];
+    if (w != prev && w != 0) {
+      ++level;
+      prev = w;
+    }
+    const bool keep = levels <= 0 || level < levels;
+    m.scale[k - m.begin] = keep ? static_cast<float>(std::sqrt(w / W)) : 0.0f;
+    if (!keep && w != 0 && (k == m.begin || s.weights()[k - 1] != w)) dropped += w;
+  }
+  m.top = static_cast<float>((top + dropped) / W);
   return m;
 }
 
-// sqrt of counts 0..kQuant, so the feature of a count is one table lookup.
-const std::vector<float>& sqrt_table() {
-  static const std::vector<float> t = [] {
-    std::vector<float> v(LocalSignatures::kQuant + 1);
-    for (int i = 0; i <= LocalSignatures::kQuant; ++i) v[static_cast<size_t>(i)] = std::sqrt(static_cast<float>(i));
-    return v;
-  }();
+// Feature map of one count c (mass x = c / kQuant) of the intersection kernel min(x, y):
+//  order 0: sqrt(x) (Hellinger / Bhattacharyya: sqrt(x y) >= min(x, y));
+//  order n >= 1: the homogeneous kernel map of Vedaldi & Zisserman 2012 with n frequencies:
+//    sqrt(x) * [sqrt(L k(0)), sqrt(2 L k(jL)) cos(jL log x), sqrt(2 L k(jL)) sin(jL log x)], j = 1..n,
+//    k(w) = 2 / (pi (1 + 4 w^2)) the spectrum of the intersection kernel's e^{-|l| / 2}.
+// Tabulated for every count 0..kQuant.
+struct FeatureTable {
+  int order = 0;
+  float period = 0;
+  std::vector<float> v;  // (kQuant + 1) * width
+  int width() const { return 2 * order + 1; }
+};
+
+FeatureTable make_feature_table(int order, float period) {
+  FeatureTable t;
+  t.order = order;
+  t.period = period;
+  const int w = t.width();
+  t.v.assign(static_cast<size_t>(LocalSignatures::kQuant + 1) * w, 0.0f);
+  const double L = period, pi = 3.14159265358979323846;
+  auto spectrum = [&](double w) { return 2.0 / (pi * (1.0 + 4.0 * w * w)); };
+  for (int c = 1; c <= LocalSignatures::kQuant; ++c) {
+    const double x = static_cast<double>(c) / LocalSignatures::kQuant;
+    float* o = t.v.data() + static_cast<size_t>(c) * w;
+    const double sx = std::sqrt(x), lx = std::log(x);
+    if (order == 0) {
+      o[0] = static_cast<float>(sx);
+      continue;
+    }
+    o[0] = static_cast<float>(sx * std::sqrt(L * spectrum(0)));
+    for (int j = 1; j <= order; ++j) {
+      const double a = sx * std::sqrt(2 * L * spectrum(j * L));
+      o[2 * j - 1] = static_cast<float>(a * std::cos(j * L * lx));
+      o[2 * j] = static_cast<float>(a * std::sin(j * L * lx));
+    }
+  }
   return t;
 }
 
 // The principal subspace of one part's features over the query, and the query's coordinates.
 struct PartSpace {
   PartMap map;
-  std::vector<int> active;     // per stored value of the part: index into the active dims, or -1
+  const FeatureTable* table = nullptr;
+  std::vector<int> active;     // per stored value of the part: first feature index in the active dims, or -1
+  std::vector<std::uint32_t> active_bits;  // bit k % 32 of word k / 32: active[k] >= 0
   int dims = 0;                // d (components kept)
   int active_dims = 0;         // D
-  Eigen::MatrixXf U;           // D x d, orthonormal columns
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> U;  // D x d, orthonormal columns
+  int dpad = 0;                // row stride of Uext: d + 1 rounded up to a multiple of 16
+  std::vector<float> Uext;     // D x dpad row-major: [U | mu | 0]; a library feature times it
+                               // gives [U^T phi, phi . mu] in one sparse product
   Eigen::VectorXf mu;          // D: mean query feature
   Eigen::VectorXf Umu;         // d: U^T mu
   std::vector<float> coords;   // (d + 1) x Mp row-major: U^T (phi_q - mu), then a row of ones
@@ -97,14 +154,17 @@ struct PartSpace {
 // Sparse feature of one row's part: (active index, value) pairs.
 void sparse_feature(const std::uint16_t* row, const PartSpace& ps, std::vector<std::pair<int, float>>& out) {
   out.clear();
-  const auto& st = sqrt_table();
+  const int w = ps.table->width();
+  const float* tv = ps.table->v.data();
   const std::uint16_t* p = row + ps.map.begin;
   const std::size_t n = ps.map.end - ps.map.begin;
   for (std::size_t k = 0; k < n; ++k) {
     if (p[k] == 0) continue;
     const int a = ps.active[k];
     if (a < 0) continue;
-    out.emplace_back(a, ps.map.scale[k] * st[p[k]]);
+    const float sc = ps.map.scale[k];
+    const float* f = tv + static_cast<size_t>(p[k]) * w;
+    for (int t = 0; t < w; ++t) out.emplace_back(a + t, sc * f[t]);
   }
 }
 
@@ -114,9 +174,11 @@ Eigen::MatrixXf orthonormalize(const Eigen::MatrixXf& Y) {
   return qr.householderQ() * Eigen::MatrixXf::Identity(Y.rows(), Y.cols());
 }
 
-PartSpace build_space(const LocalSignatures& q, bool spin, int want_dims, int fit_samples, std::uint64_t seed, int Mp) {
+PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& table, int levels, int want_dims,
+                      int fit_samples, std::uint64_t seed, int Mp) {
   PartSpace ps;
-  ps.map = part_map(q, spin);
+  ps.map = part_map(q, spin, levels);
+  ps.table = &table;
   const std::size_t n = ps.map.end - ps.map.begin;
   const int M = q.size();
   // Active dims: values non-zero in some query sample (others never meet a query feature).
@@ -128,8 +190,14 @@ PartSpace build_space(const LocalSignatures& q, bool spin, int want_dims, int fi
   ps.active.assign(n, -1);
   int D = 0;
   for (std::size_t k = 0; k < n; ++k)
-    if (used[k] && ps.map.scale[k] > 0) ps.active[k] = D++;
+    if (used[k] && ps.map.scale[k] > 0) {
+      ps.active[k] = D;
+      D += table.width();
+    }
   ps.active_dims = D;
+  ps.active_bits.assign((n + 31) / 32, 0u);
+  for (std::size_t k = 0; k < n; ++k)
+    if (ps.active[k] >= 0) ps.active_bits[k / 32] |= 1u << (k % 32);
   const int d = std::max(1, std::min(want_dims, std::max(1, std::min(D, M))));
   ps.dims = d;
 
@@ -176,6 +244,12 @@ PartSpace build_space(const LocalSignatures& q, bool spin, int want_dims, int fi
   // Eigenvalues ascending: take the last d.
   ps.U = Qb * es.eigenvectors().rightCols(d);
   ps.Umu = ps.U.transpose() * ps.mu;
+  ps.dpad = (d + 1 + 15) / 16 * 16;
+  ps.Uext.assign(static_cast<size_t>(std::max(D, 1)) * ps.dpad, 0.0f);
+  for (int a = 0; a < D; ++a) {
+    for (int k = 0; k < d; ++k) ps.Uext[static_cast<size_t>(a) * ps.dpad + k] = ps.U(a, k);
+    ps.Uext[static_cast<size_t>(a) * ps.dpad + d] = ps.mu[a];
+  }
 
   // Query coordinates, (d + 1) x Mp, transposed for the scan kernel.
   ps.coords.assign(static_cast<size_t>(d + 1) * static_cast<size_t>(Mp), 0.0f);
@@ -190,55 +264,167 @@ PartSpace build_space(const LocalSignatures& q, bool spin, int want_dims, int fi
   return ps;
 }
 
-// Library row coordinates: [U^T phi_p, phi_p . mu + top] (d + 1 floats).
-void model_coords(const std::uint16_t* row, const PartSpace& ps, std::vector<std::pair<int, float>>& sf, float* out) {
-  sparse_feature(row, ps, sf);
-  const int d = ps.dims;
-  std::fill(out, out + d + 1, 0.0f);
-  float m = ps.map.top;
-  for (auto [a, v] : sf) {
-    const float* u = ps.U.data() + a;  // column-major: U(a, k) at a + k * D
-    for (int k = 0; k < d; ++k) out[k] += v * u[static_cast<size_t>(k) * ps.active_dims];
-    m += v * ps.mu[a];
+// Library row coordinates: out[0, d] = [U^T phi_p, phi_p . mu + top] (d + 1 floats), the sparse
+// feature of the row times Uext, accumulated in registers (V vectors of the target's width).
+// The non-zero stored values of a row are found 32 (AVX-512) or 16 (AVX2) at a time with a
+// vector compare and visited through the set bits (a branch per value would mispredict on
+// these ~10%-dense rows); two accumulator sets alternate to hide the FMA latency.
+template <int V>
+__attribute__((target("avx512f,avx512bw"))) void model_coords_avx512(const std::uint16_t* row, const PartSpace& ps,
+                                                                     float* out) {
+  __m512 acc0[V], acc1[V];
+  for (int v = 0; v < V; ++v) acc0[v] = acc1[v] = _mm512_setzero_ps();
+  const int w = ps.table->width(), dp = ps.dpad;
+  const float* tv = ps.table->v.data();
+  const std::uint16_t* p = row + ps.map.begin;
+  const int n = static_cast<int>(ps.map.end - ps.map.begin);  // a multiple of 32
+  bool odd = false;
+  for (int k0 = 0; k0 < n; k0 += 32) {
+    std::uint32_t m = _mm512_test_epi16_mask(_mm512_loadu_si512(p + k0), _mm512_set1_epi16(-1)) &
+                      ps.active_bits[static_cast<size_t>(k0 / 32)];
+    while (m) {
+      const int k = k0 + __builtin_ctz(m);
+      m &= m - 1;
+      const float sc = ps.map.scale[static_cast<size_t>(k)];
+      const float* f = tv + static_cast<size_t>(p[k]) * w;
+      const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
+      for (int t = 0; t < w; ++t, u += dp) {
+        const __m512 c = _mm512_set1_ps(sc * f[t]);
+        if (odd) {
+          for (int v = 0; v < V; ++v) acc1[v] = _mm512_fmadd_ps(c, _mm512_loadu_ps(u + 16 * v), acc1[v]);
+        } else {
+          for (int v = 0; v < V; ++v) acc0[v] = _mm512_fmadd_ps(c, _mm512_loadu_ps(u + 16 * v), acc0[v]);
+        }
+        odd = !odd;
+      }
+    }
   }
-  out[d] = m;
+  alignas(64) float tmp[16 * V];
+  for (int v = 0; v < V; ++v) _mm512_store_ps(tmp + 16 * v, _mm512_add_ps(acc0[v], acc1[v]));
+  for (int k = 0; k <= ps.dims; ++k) out[k] = tmp[k];
+  out[ps.dims] += ps.map.top;
+}
+
+template <int V>
+__attribute__((target("avx2,fma,bmi"))) void model_coords_avx2(const std::uint16_t* row, const PartSpace& ps, float* out) {
+  __m256 acc0[V], acc1[V];
+  for (int v = 0; v < V; ++v) acc0[v] = acc1[v] = _mm256_setzero_ps();
+  const int w = ps.table->width(), dp = ps.dpad;
+  const float* tv = ps.table->v.data();
+  const std::uint16_t* p = row + ps.map.begin;
+  const int n = static_cast<int>(ps.map.end - ps.map.begin);  // a multiple of 32
+  bool odd = false;
+  for (int k0 = 0; k0 < n; k0 += 16) {
+    const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + k0));
+    // Two mask bits per 16-bit value; keep the low one of each pair.
+    std::uint32_t m = ~static_cast<std::uint32_t>(_mm256_movemask_epi8(_mm256_cmpeq_epi16(x, _mm256_setzero_si256()))) & 0x55555555u;
+    const std::uint32_t act = (ps.active_bits[static_cast<size_t>(k0 / 32)] >> (k0 % 32)) & 0xffffu;
+    while (m) {
+      const int b = __builtin_ctz(m) / 2;
+      m &= m - 1;
+      if (!((act >> b) & 1u)) continue;
+      const int k = k0 + b;
+      const float sc = ps.map.scale[static_cast<size_t>(k)];
+      const float* f = tv + static_cast<size_t>(p[k]) * w;
+      const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
+      for (int t = 0; t < w; ++t, u += dp) {
+        const __m256 c = _mm256_set1_ps(sc * f[t]);
+        if (odd) {
+          for (int v = 0; v < V; ++v) acc1[v] = _mm256_fmadd_ps(c, _mm256_loadu_ps(u + 8 * v), acc1[v]);
+        } else {
+          for (int v = 0; v < V; ++v) acc0[v] = _mm256_fmadd_ps(c, _mm256_loadu_ps(u + 8 * v), acc0[v]);
+        }
+        odd = !odd;
+      }
+    }
+  }
+  alignas(32) float tmp[8 * V];
+  for (int v = 0; v < V; ++v) _mm256_store_ps(tmp + 8 * v, _mm256_add_ps(acc0[v], acc1[v]));
+  for (int k = 0; k <= ps.dims; ++k) out[k] = tmp[k];
+  out[ps.dims] += ps.map.top;
+}
+
+void model_coords_scalar(const std::uint16_t* row, const PartSpace& ps, float* out) {
+  const int w = ps.table->width(), dp = ps.dpad, d1 = ps.dims + 1;
+  std::fill(out, out + d1, 0.0f);
+  const float* tv = ps.table->v.data();
+  const std::uint16_t* p = row + ps.map.begin;
+  const int n = static_cast<int>(ps.map.end - ps.map.begin);
+  for (int k = 0; k < n; ++k) {
+    if (p[k] == 0 || ps.active[static_cast<size_t>(k)] < 0) continue;
+    const float sc = ps.map.scale[static_cast<size_t>(k)];
+    const float* f = tv + static_cast<size_t>(p[k]) * w;
+    const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
+    for (int t = 0; t < w; ++t, u += dp) {
+      const float c = sc * f[t];
+      for (int j = 0; j < d1; ++j) out[j] += c * u[j];
+    }
+  }
+  out[ps.dims] += ps.map.top;
+}
+
+enum class Isa { kScalar, kAvx2, kAvx512 };
+Isa detect_isa() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw")) return Isa::kAvx512;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi")) return Isa::kAvx2;
+  return Isa::kScalar;
+}
+const Isa kIsa = detect_isa();
+
+void model_coords(const std::uint16_t* row, const PartSpace& ps, float* out) {
+  if (kIsa == Isa::kAvx512) {
+    switch (ps.dpad / 16) {
+      case 1: return model_coords_avx512<1>(row, ps, out);
+      case 2: return model_coords_avx512<2>(row, ps, out);
+      case 3: return model_coords_avx512<3>(row, ps, out);
+      case 4: return model_coords_avx512<4>(row, ps, out);
+      default: break;
+    }
+  } else if (kIsa == Isa::kAvx2) {
+    switch (ps.dpad / 16) {
+      case 1: return model_coords_avx2<2>(row, ps, out);
+      case 2: return model_coords_avx2<4>(row, ps, out);
+      case 3: return model_coords_avx2<6>(row, ps, out);
+      case 4: return model_coords_avx2<8>(row, ps, out);
+      default: break;
+    }
+  }
+  model_coords_scalar(row, ps, out);
 }
 
 // ---------------------------------------------------------------------------------------------
-// Top-k of one row: a min-heap of (value, index).
+// Top-k of one row: values above a threshold are appended to a buffer of 4k; a full buffer is
+// cut back to its k best (nth_element) and the threshold rises to the k-th value. Cheaper than
+// a heap when most insertions happen early.
 
 struct TopK {
-  int k = 0, size = 0;
-  float* val = nullptr;
-  int* idx = nullptr;
-  float threshold() const { return size < k ? -std::numeric_limits<float>::infinity() : val[0]; }
+  int k = 0, cap = 0, size = 0;
+  float thr = -std::numeric_limits<float>::infinity();
+  std::uint64_t* buf = nullptr;  // cap keys: value bits << 32 | index (values are >= 0, so the
+                                 // integer order of the keys is the order of the values)
+  float threshold() const { return thr; }
+  static std::uint64_t key(float v, int i) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &v, 4);
+    return (static_cast<std::uint64_t>(bits) << 32) | static_cast<std::uint32_t>(i);
+  }
+  static float value(std::uint64_t key) {
+    const auto bits = static_cast<std::uint32_t>(key >> 32);
+    float v;
+    std::memcpy(&v, &bits, 4);
+    return v;
+  }
+  static int index(std::uint64_t key) { return static_cast<int>(key & 0xffffffffu); }
   void push(float v, int i) {
-    if (size < k) {
-      int c = size++;
-      while (c > 0) {  // sift up
-        const int p = (c - 1) / 2;
-        if (val[p] <= v) break;
-        val[c] = val[p];
-        idx[c] = idx[p];
-        c = p;
-      }
-      val[c] = v;
-      idx[c] = i;
-      return;
-    }
-    if (v <= val[0]) return;
-    int c = 0;  // replace the root, sift down
-    while (true) {
-      int l = 2 * c + 1;
-      if (l >= k) break;
-      if (l + 1 < k && val[l + 1] < val[l]) ++l;
-      if (val[l] >= v) break;
-      val[c] = val[l];
-      idx[c] = idx[l];
-      c = l;
-    }
-    val[c] = v;
-    idx[c] = i;
+    buf[size++] = key(v, i);
+    if (size == cap) cut();
+  }
+  void cut() {
+    if (size <= k) return;
+    std::nth_element(buf, buf + (k - 1), buf + size, std::greater<std::uint64_t>());
+    size = k;
+    thr = value(buf[k - 1]);
   }
 };
 
@@ -303,7 +489,7 @@ __attribute__((target("avx512f"))) void scan_avx512(const ScanArgs& a) {
       while (m) {                                                                                   \
         const int b = __builtin_ctz(m);                                                             \
         m &= m - 1;                                                                                 \
-        if (tmp[b] > a.heaps[r].threshold()) a.heaps[r].push(tmp[b], j + b);                        \
+        if (tmp[b] > a.heaps[r].thr) a.heaps[r].push(tmp[b], j + b);                                \
       }                                                                                             \
     }                                                                                               \
   }
@@ -346,7 +532,7 @@ __attribute__((target("avx2,fma"))) void scan_avx2(const ScanArgs& a) {
       while (m) {                                                                                   \
         const int b = __builtin_ctz(m);                                                             \
         m &= m - 1;                                                                                 \
-        if (tmp[b] > a.heaps[r].threshold()) a.heaps[r].push(tmp[b], j + b);                        \
+        if (tmp[b] > a.heaps[r].thr) a.heaps[r].push(tmp[b], j + b);                                \
       }                                                                                             \
     }                                                                                               \
   }
@@ -367,6 +553,197 @@ ScanKernel pick_scan() {
   return {4, scan_scalar<4>};
 }
 const ScanKernel kScan = pick_scan();
+
+// The best 16 or 32 of a row in AVX-512 registers: values sorted descending (padded with
+// -inf), their indices alongside. An insertion is a handful of register operations.
+struct alignas(64) TopSimd {
+  float val[32];
+  int idx[32];
+  void clear() {
+    for (int l = 0; l < 32; ++l) {
+      val[l] = -std::numeric_limits<float>::infinity();
+      idx[l] = -1;
+    }
+  }
+};
+
+// Inserts into lanes [0, 16) of (V, I) at the first lane holding a smaller value (mask lt, a
+// suffix); returns the lane that fell off through (out_v, out_i).
+__attribute__((target("avx512f"), always_inline)) inline void insert16(__m512& V, __m512i& I, __mmask16 lt, float v, int i) {
+  const __m512i prev = _mm512_set_epi32(14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0, 0);
+  __m512 nV = _mm512_mask_permutexvar_ps(V, lt, prev, V);  // lanes in the suffix take their predecessor
+  __m512i nI = _mm512_mask_permutexvar_epi32(I, lt, prev, I);
+  const __mmask16 at = static_cast<__mmask16>(lt & (~lt + 1u));  // first lane of the suffix
+  V = _mm512_mask_mov_ps(nV, at, _mm512_set1_ps(v));
+  I = _mm512_mask_mov_epi32(nI, at, _mm512_set1_epi32(i));
+}
+
+template <bool kTwo>
+__attribute__((target("avx512f"), always_inline)) inline void top_insert(TopSimd& t, float v, int i) {
+  __m512 V0 = _mm512_load_ps(t.val);
+  __m512i I0 = _mm512_load_si512(t.idx);
+  const __mmask16 lt0 = _mm512_cmp_ps_mask(V0, _mm512_set1_ps(v), _CMP_LT_OQ);
+  if (!kTwo) {
+    if (!lt0) return;
+    insert16(V0, I0, lt0, v, i);
+    _mm512_store_ps(t.val, V0);
+    _mm512_store_si512(t.idx, I0);
+    return;
+  }
+  __m512 V1 = _mm512_load_ps(t.val + 16);
+  __m512i I1 = _mm512_load_si512(t.idx + 16);
+  if (lt0) {
+    // Lane 15 of the first register moves to lane 0 of the second, which shifts by one.
+    const __m512i carry = _mm512_set_epi32(30, 29, 28, 27, 26, 25, 24, 23, 22, 21, 20, 19, 18, 17, 16, 15);
+    V1 = _mm512_permutex2var_ps(V0, carry, V1);
+    I1 = _mm512_permutex2var_epi32(I0, carry, I1);
+    insert16(V0, I0, lt0, v, i);
+    _mm512_store_ps(t.val, V0);
+    _mm512_store_si512(t.idx, I0);
+  } else {
+    const __mmask16 lt1 = _mm512_cmp_ps_mask(V1, _mm512_set1_ps(v), _CMP_LT_OQ);
+    if (!lt1) return;
+    insert16(V1, I1, lt1, v, i);
+  }
+  _mm512_store_ps(t.val + 16, V1);
+  _mm512_store_si512(t.idx + 16, I1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// 8-bit scan (AVX-512 VNNI): the PCA coordinates of both sides quantized to 8 bits (query: one
+// scale per column, library: one per row), 4 dimensions per dpbusd lane; the mean term
+// (phi_p . mu + top) stays in float. Four times the products per instruction of the float scan.
+
+struct Int8Part {
+  int groups = 0;                   // G = ceil(d / 4)
+  std::vector<std::int8_t> codes;   // G x Mp x 4: column j's dims 4g..4g+3 contiguous
+  std::vector<float> scale;         // Mp: column scales
+  std::vector<std::int32_t> corr;   // Mp: 128 * sum of the column's codes (offset of unsigned codes)
+};
+
+Int8Part make_int8_part(const PartSpace& ps, int M, int Mp) {
+  Int8Part q;
+  const int d = ps.dims;
+  q.groups = (d + 3) / 4;
+  q.codes.assign(static_cast<size_t>(q.groups) * Mp * 4, 0);
+  q.scale.assign(static_cast<size_t>(Mp), 0.0f);
+  q.corr.assign(static_cast<size_t>(Mp), 0);
+  for (int j = 0; j < M; ++j) {
+    float mx = 0;
+    for (int k = 0; k < d; ++k) mx = std::max(mx, std::abs(ps.coords[static_cast<size_t>(k) * Mp + j]));
+    const float sc = mx > 0 ? mx / 127.0f : 1.0f;
+    q.scale[static_cast<size_t>(j)] = sc;
+    std::int32_t sum = 0;
+    for (int k = 0; k < d; ++k) {
+      const float v = ps.coords[static_cast<size_t>(k) * Mp + j] / sc;
+      const auto c = static_cast<std::int8_t>(std::clamp(std::lround(v), -127l, 127l));
+      q.codes[(static_cast<size_t>(k / 4) * Mp + j) * 4 + static_cast<size_t>(k % 4)] = c;
+      sum += c;
+    }
+    q.corr[static_cast<size_t>(j)] = 128 * sum;
+  }
+  return q;
+}
+
+// One library row's part: codes (G words of 4 unsigned bytes, value + 128), scale, mean term.
+void quantize_row(const float* coords, int d, int groups, std::uint32_t* codes, float& scale, float& mean) {
+  float mx = 0;
+  for (int k = 0; k < d; ++k) mx = std::max(mx, std::abs(coords[k]));
+  scale = mx > 0 ? mx / 127.0f : 1.0f;
+  const float inv = 1.0f / scale;
+  mean = coords[d];
+  for (int g = 0; g < groups; ++g) {
+    std::uint32_t w = 0;
+    for (int t = 0; t < 4; ++t) {
+      const int k = 4 * g + t;
+      const float x = k < d ? std::clamp(coords[k] * inv, -127.0f, 127.0f) : 0.0f;
+      const int c = static_cast<int>(x + (x >= 0 ? 0.5f : -0.5f)) + 128;  // round half away from zero
+      w |= static_cast<std::uint32_t>(c) << (8 * t);
+    }
+    codes[g] = w;
+  }
+}
+
+struct ScanArgs8 {
+  const std::uint32_t* As;  // R x Gs
+  const std::uint32_t* Ah;  // R x Gh
+  const float* ts;          // R row scales (spin)
+  const float* th;          // R (hist)
+  const float* ms;          // R mean terms (spin)
+  const float* mh;          // R (hist)
+  const Int8Part* qs;
+  const Int8Part* qh;
+  int M, Mp;
+  TopK* heaps;   // R (used when kTopMode is 0)
+  TopSimd* tops; // R (used when kTopMode is 1: k <= 16, or 2: k <= 32)
+  int k;         // candidates
+};
+
+template <int kTopMode, int R>
+__attribute__((target("avx512f,avx512bw,avx512vnni"))) void scan_vnni(const ScanArgs8& a) {
+  const int Gs = a.qs->groups, Gh = a.qh->groups;
+  const __m512 zero = _mm512_setzero_ps();
+  const std::int8_t* CS = a.qs->codes.data();
+  const std::int8_t* CH = a.qh->codes.data();
+  for (int j = 0; j < a.Mp; j += 16) {
+    __m512i sa[R], ha[R];
+#pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) sa[r] = ha[r] = _mm512_setzero_si512();
+    for (int g = 0; g < Gs; ++g) {
+      const __m512i c = _mm512_loadu_si512(CS + (static_cast<size_t>(g) * a.Mp + j) * 4);
+#pragma GCC unroll 8
+      for (int r = 0; r < R; ++r) sa[r] = _mm512_dpbusd_epi32(sa[r], _mm512_set1_epi32(static_cast<int>(a.As[r * Gs + g])), c);
+    }
+    for (int g = 0; g < Gh; ++g) {
+      const __m512i c = _mm512_loadu_si512(CH + (static_cast<size_t>(g) * a.Mp + j) * 4);
+#pragma GCC unroll 8
+      for (int r = 0; r < R; ++r) ha[r] = _mm512_dpbusd_epi32(ha[r], _mm512_set1_epi32(static_cast<int>(a.Ah[r * Gh + g])), c);
+    }
+    const __m512i cs = _mm512_loadu_si512(a.qs->corr.data() + j), ch = _mm512_loadu_si512(a.qh->corr.data() + j);
+    const __m512 ss = _mm512_loadu_ps(a.qs->scale.data() + j), sh = _mm512_loadu_ps(a.qh->scale.data() + j);
+    const int valid = std::min(16, a.M - j);
+    const __mmask16 vmask = static_cast<__mmask16>(valid >= 16 ? 0xffff : ((1u << valid) - 1u));
+    __mmask16 hit[R];
+#pragma GCC unroll 8
+    for (int r = 0; r < R; ++r) {
+      const __m512 sv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, _mm512_sub_epi32(sa[r], cs)),
+                                        _mm512_mul_ps(ss, _mm512_set1_ps(a.ts[r])), _mm512_set1_ps(a.ms[r]));
+      const __m512 hv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, _mm512_sub_epi32(ha[r], ch)),
+                                        _mm512_mul_ps(sh, _mm512_set1_ps(a.th[r])), _mm512_set1_ps(a.mh[r]));
+      const __m512 v = _mm512_mul_ps(_mm512_maskz_max_ps(0xffff, sv, zero), _mm512_maskz_max_ps(0xffff, hv, zero));
+      const float thr = kTopMode ? a.tops[r].val[a.k - 1] : a.heaps[r].thr;
+      hit[r] = _mm512_mask_cmp_ps_mask(vmask, v, _mm512_set1_ps(thr), _CMP_GT_OQ);
+      sa[r] = _mm512_castps_si512(v);  // keep the values for the rare insertions below
+    }
+    for (int r = 0; r < R; ++r) {
+      unsigned m = hit[r];
+      if (!m) continue;
+      alignas(64) float tmp[16];
+      _mm512_store_ps(tmp, _mm512_castsi512_ps(sa[r]));
+      while (m) {
+        const int b = __builtin_ctz(m);
+        m &= m - 1;
+        if (kTopMode) {
+          if (tmp[b] > a.tops[r].val[a.k - 1]) top_insert<kTopMode == 2>(a.tops[r], tmp[b], j + b);
+        } else if (tmp[b] > a.heaps[r].thr) {
+          a.heaps[r].push(tmp[b], j + b);
+        }
+      }
+    }
+  }
+}
+
+#ifndef INSPIRE_VNNI_ROWS
+#define INSPIRE_VNNI_ROWS 8
+#endif
+constexpr int kVnniRows = INSPIRE_VNNI_ROWS;  // library rows per register block of the 8-bit scan
+
+bool has_vnni() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+         __builtin_cpu_supports("avx512vnni");
+}
+const bool kHasVnni = has_vnni();
 
 // Exact best of one model row over a set of query rows; ties to the lowest query index.
 inline void best_of(const LocalSignatures& model, int i, const LocalSignatures& query, const int* js, int count,
@@ -419,7 +796,10 @@ struct CorrespondenceIndex::Impl {
   LocalSignatures query;
   CorrespondenceIndexOptions options;
   int M = 0, Mp = 0;
+  FeatureTable table;
   PartSpace spin, hist;
+  bool int8 = false;  // the 8-bit scan is used
+  Int8Part spin8, hist8;
 };
 
 CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndexOptions& options)
@@ -427,14 +807,23 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   if (options.candidates < 1) throw InputError("correspondence index: candidates must be >= 1");
   if (options.spin_dims < 1 || options.hist_dims < 1) throw InputError("correspondence index: dims must be >= 1");
   if (options.threads < 0) throw InputError("correspondence index: threads must be >= 0");
+  if (options.feature_order < 0 || options.feature_order > 3) throw InputError("correspondence index: feature_order must be in [0, 3]");
+  if (!(options.feature_period > 0) || !std::isfinite(options.feature_period))
+    throw InputError("correspondence index: feature_period must be positive");
   Impl& m = *impl_;
   m.query = std::move(query);
   m.options = options;
   m.M = m.query.size();
   m.Mp = (m.M + 15) / 16 * 16;
   if (m.M == 0) return;
-  m.spin = build_space(m.query, true, options.spin_dims, options.fit_samples, options.seed, m.Mp);
-  m.hist = build_space(m.query, false, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
+  m.table = make_feature_table(options.feature_order, options.feature_period);
+  m.spin = build_space(m.query, true, m.table, options.feature_levels, options.spin_dims, options.fit_samples, options.seed, m.Mp);
+  m.hist = build_space(m.query, false, m.table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
+  m.int8 = options.int8_scan && kHasVnni;
+  if (m.int8) {
+    m.spin8 = make_int8_part(m.spin, m.M, m.Mp);
+    m.hist8 = make_int8_part(m.hist, m.M, m.Mp);
+  }
 }
 
 CorrespondenceIndex::~CorrespondenceIndex() = default;
@@ -453,63 +842,148 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
   res.best_match.assign(static_cast<size_t>(N), -1);
   if (m.M == 0 || N == 0) return res;
 
-  const int R = kScan.rows;
+  const int R = m.int8 ? kVnniRows : kScan.rows;
   const int ds1 = m.spin.dims + 1, dh1 = m.hist.dims + 1;
   const int k = std::min(m.options.candidates, m.M);
   const int groups = (N + R - 1) / R;
+  const int Np = groups * R;
+  // Phase 1+2 per group of R rows: coordinates, then the scan; the k candidates of each row
+  // land in cand[row * k ...] (count in ncand[row]), best first.
+  std::vector<int> cand(static_cast<size_t>(N) * k);
+  std::vector<float> cval(static_cast<size_t>(N) * k);  // their approximate values
+  std::vector<int> ncand(static_cast<size_t>(N), 0);
+  std::vector<float> As(static_cast<size_t>(Np) * ds1, 0.0f), Ah(static_cast<size_t>(Np) * dh1, 0.0f);
   std::atomic<long long> exact_pairs{0};
-  double project_ms = 0, scan_ms = 0, rerank_ms = 0;
   std::mutex stats_mu;
+  double project_ms = 0, scan_ms = 0, rerank_ms = 0;
 
-  parallel_blocks(groups, m.options.threads, 8, [&](int g0, int g1) {
-    std::vector<float> As(static_cast<size_t>(R) * ds1), Ah(static_cast<size_t>(R) * dh1);
-    std::vector<float> hv(static_cast<size_t>(R) * k);
-    std::vector<int> hi(static_cast<size_t>(R) * k);
+  parallel_blocks(groups, m.options.threads, 16, [&](int g0, int g1) {
+    const double t0 = stats ? cpu_now_ms() : 0.0;
+    for (int i = g0 * R; i < std::min(N, g1 * R); ++i) {
+      model_coords(model.row(i), m.spin, As.data() + static_cast<size_t>(i) * ds1);
+      model_coords(model.row(i), m.hist, Ah.data() + static_cast<size_t>(i) * dh1);
+    }
+    const double t1 = stats ? cpu_now_ms() : 0.0;
+    const int cap = 4 * k;
+    std::vector<std::uint64_t> buf(static_cast<size_t>(R) * cap);
     std::vector<TopK> heaps(static_cast<size_t>(R));
-    std::vector<std::pair<int, float>> sf;
-    double tp = 0, ts = 0, tr = 0;
-    long long pairs = 0;
+    std::vector<TopSimd> tops(static_cast<size_t>(R));
+    const int top_mode = !m.int8 ? 0 : (k <= 16 ? 1 : (k <= 32 ? 2 : 0));
+    const int Gs = m.spin8.groups, Gh = m.hist8.groups;
+    std::vector<std::uint32_t> cs8(static_cast<size_t>(R) * Gs), ch8(static_cast<size_t>(R) * Gh);
+    std::vector<float> ts(static_cast<size_t>(R), 1.0f), th(static_cast<size_t>(R), 1.0f), ms(static_cast<size_t>(R), 0.0f),
+        mh(static_cast<size_t>(R), 0.0f);
     for (int g = g0; g < g1; ++g) {
-      const int r0 = g * R, rn = std::min(R, N - r0);
-      auto t0 = Clock::now();
-      for (int r = 0; r < R; ++r) {
-        if (r < rn) {
-          model_coords(model.row(r0 + r), m.spin, sf, As.data() + static_cast<size_t>(r) * ds1);
-          model_coords(model.row(r0 + r), m.hist, sf, Ah.data() + static_cast<size_t>(r) * dh1);
-        } else {  // padding rows: zero coordinates
-          std::fill(As.begin() + static_cast<std::ptrdiff_t>(r) * ds1, As.begin() + static_cast<std::ptrdiff_t>(r + 1) * ds1, 0.0f);
-          std::fill(Ah.begin() + static_cast<std::ptrdiff_t>(r) * dh1, Ah.begin() + static_cast<std::ptrdiff_t>(r + 1) * dh1, 0.0f);
+      for (int r = 0; r < R; ++r) heaps[static_cast<size_t>(r)] = TopK{k, cap, 0, -std::numeric_limits<float>::infinity(), buf.data() + static_cast<size_t>(r) * cap};
+      if (m.int8) {
+        for (int r = 0; r < R; ++r) {
+          const size_t i = static_cast<size_t>(g) * R + static_cast<size_t>(r);
+          quantize_row(As.data() + i * ds1, m.spin.dims, Gs, cs8.data() + static_cast<size_t>(r) * Gs, ts[static_cast<size_t>(r)], ms[static_cast<size_t>(r)]);
+          quantize_row(Ah.data() + i * dh1, m.hist.dims, Gh, ch8.data() + static_cast<size_t>(r) * Gh, th[static_cast<size_t>(r)], mh[static_cast<size_t>(r)]);
         }
-        heaps[static_cast<size_t>(r)] = TopK{k, 0, hv.data() + static_cast<size_t>(r) * k, hi.data() + static_cast<size_t>(r) * k};
-      }
-      auto t1 = Clock::now();
-      ScanArgs a{As.data(), Ah.data(), ds1, dh1, m.spin.coords.data(), m.hist.coords.data(), m.M, m.Mp, heaps.data()};
-      kScan.fn(a);
-      auto t2 = Clock::now();
-      for (int r = 0; r < rn; ++r) {
-        const TopK& h = heaps[static_cast<size_t>(r)];
-        float best = -1.0f;
-        int bj = std::numeric_limits<int>::max();
-        if (h.size == 0) {  // every approximation was <= 0 (or NaN): fall back to exact
-          for (int j = 0; j < m.M; ++j) best_of(model, r0 + r, m.query, &j, 1, best, bj);
-          pairs += m.M;
+        ScanArgs8 a{cs8.data(), ch8.data(), ts.data(), th.data(), ms.data(), mh.data(), &m.spin8, &m.hist8, m.M, m.Mp,
+                    heaps.data(), tops.data(), k};
+        for (auto& t : tops) t.clear();
+        if (top_mode == 1) {
+          scan_vnni<1, kVnniRows>(a);
+        } else if (top_mode == 2) {
+          scan_vnni<2, kVnniRows>(a);
         } else {
-          best_of(model, r0 + r, m.query, h.idx, h.size, best, bj);
-          pairs += h.size;
+          scan_vnni<0, kVnniRows>(a);
         }
-        res.score[static_cast<size_t>(r0 + r)] = best;
-        res.best_match[static_cast<size_t>(r0 + r)] = bj;
+      } else {
+        ScanArgs a{As.data() + static_cast<size_t>(g) * R * ds1, Ah.data() + static_cast<size_t>(g) * R * dh1, ds1, dh1,
+                   m.spin.coords.data(), m.hist.coords.data(), m.M, m.Mp, heaps.data()};
+        kScan.fn(a);
       }
-      auto t3 = Clock::now();
-      tp += std::chrono::duration<double, std::milli>(t1 - t0).count();
-      ts += std::chrono::duration<double, std::milli>(t2 - t1).count();
-      tr += std::chrono::duration<double, std::milli>(t3 - t2).count();
+      for (int r = 0; r < R && g * R + r < N; ++r) {
+        if (top_mode) {
+          const size_t row = static_cast<size_t>(g * R + r);
+          int c = 0;
+          for (int l = 0; l < k; ++l)
+            if (tops[static_cast<size_t>(r)].idx[l] >= 0) {
+              cand[row * k + static_cast<size_t>(c)] = tops[static_cast<size_t>(r)].idx[l];
+              cval[row * k + static_cast<size_t>(c++)] = tops[static_cast<size_t>(r)].val[l];
+            }
+          ncand[row] = c;
+          continue;
+        }
+        TopK& h = heaps[static_cast<size_t>(r)];
+        h.cut();
+        std::sort(h.buf, h.buf + h.size, std::greater<std::uint64_t>());
+        const size_t row = static_cast<size_t>(g * R + r);
+        for (int c = 0; c < h.size; ++c) {
+          cand[row * k + static_cast<size_t>(c)] = TopK::index(h.buf[c]);
+          cval[row * k + static_cast<size_t>(c)] = TopK::value(h.buf[c]);
+        }
+        ncand[row] = h.size;
+      }
+    }
+    if (stats) {
+      const double t2 = cpu_now_ms();
+      std::lock_guard<std::mutex> lock(stats_mu);
+      project_ms += t1 - t0;
+      scan_ms += t2 - t1;
+    }
+  });
+
+  // Phase 3: exact re-rank in tiles of kTileRows library rows x kTileCols query rows whose
+  // signatures fit in L2 together: each block of library rows sorts its (row, candidate) pairs
+  // by the candidate's query block (counting sort), then visits them block by block.
+  constexpr int kTileRows = 64, kTileCols = 128;
+  const int row_blocks = (N + kTileRows - 1) / kTileRows;
+  const int col_blocks = (m.M + kTileCols - 1) / kTileCols;
+  parallel_blocks(row_blocks, m.options.threads, 4, [&](int rb0, int rb1) {
+    const double t0 = stats ? cpu_now_ms() : 0.0;
+    long long pairs = 0;
+    std::vector<int> count(static_cast<size_t>(col_blocks) + 1);
+    std::vector<std::pair<int, int>> sorted;  // (library row, query row)
+    std::vector<float> best;
+    std::vector<int> best_j;
+    for (int rb = rb0; rb < rb1; ++rb) {
+      const int r0 = rb * kTileRows, r1 = std::min(N, r0 + kTileRows);
+      std::fill(count.begin(), count.end(), 0);
+      for (int i = r0; i < r1; ++i) {
+        const int nc = ncand[static_cast<size_t>(i)];
+        const int* c = cand.data() + static_cast<size_t>(i) * k;
+        for (int t = 0; t < nc; ++t) ++count[static_cast<size_t>(c[t] / kTileCols) + 1];
+      }
+      for (int b = 0; b < col_blocks; ++b) count[static_cast<size_t>(b) + 1] += count[static_cast<size_t>(b)];
+      sorted.resize(static_cast<size_t>(count[static_cast<size_t>(col_blocks)]));
+      for (int i = r0; i < r1; ++i) {
+        const int nc = ncand[static_cast<size_t>(i)];
+        const int* c = cand.data() + static_cast<size_t>(i) * k;
+        for (int t = 0; t < nc; ++t) sorted[static_cast<size_t>(count[static_cast<size_t>(c[t] / kTileCols)]++)] = {i, c[t]};
+      }
+      best.assign(static_cast<size_t>(r1 - r0), -1.0f);
+      best_j.assign(static_cast<size_t>(r1 - r0), std::numeric_limits<int>::max());
+      for (const auto& [i, j] : sorted) {
+        const float v = correspondence(model, i, m.query, j);
+        float& b = best[static_cast<size_t>(i - r0)];
+        int& bj = best_j[static_cast<size_t>(i - r0)];
+        if (v > b || (v == b && j < bj)) {  // order-independent: ties to the lowest query index
+          b = v;
+          bj = j;
+        }
+      }
+      pairs += static_cast<long long>(sorted.size());
+      for (int i = r0; i < r1; ++i) {
+        float b = best[static_cast<size_t>(i - r0)];
+        int bj = best_j[static_cast<size_t>(i - r0)];
+        if (ncand[static_cast<size_t>(i)] == 0) {  // every approximation was NaN: exact over all
+          for (int j = 0; j < m.M; ++j) best_of(model, i, m.query, &j, 1, b, bj);
+          pairs += m.M;
+        }
+        res.score[static_cast<size_t>(i)] = b;
+        res.best_match[static_cast<size_t>(i)] = bj;
+      }
     }
     exact_pairs += pairs;
-    std::lock_guard<std::mutex> lock(stats_mu);
-    project_ms += tp;
-    scan_ms += ts;
-    rerank_ms += tr;
+    if (stats) {
+      const double t1 = cpu_now_ms();
+      std::lock_guard<std::mutex> lock(stats_mu);
+      rerank_ms += t1 - t0;
+    }
   });
   if (stats) {
     stats->project_ms = project_ms;

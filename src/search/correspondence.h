@@ -38,11 +38,17 @@ struct CorrespondenceResult {
 CorrespondenceResult correspondence_exact(const LocalSignatures& model, const LocalSignatures& query, int threads = 1);
 
 struct CorrespondenceIndexOptions {
-  int candidates = 16;     // query samples re-ranked exactly per library sample (k)
-  int spin_dims = 24;      // principal components of the spin-image feature map
-  int hist_dims = 12;      // principal components of the SDF-distance feature map
+  int candidates = 32;     // query samples kept per library sample by the approximate scan (k)
+  int spin_dims = 40;      // principal components of the spin-image feature map (<= 63)
+  int hist_dims = 20;      // principal components of the SDF-distance feature map (<= 63)
+  int feature_order = 1;   // 0: square roots (Hellinger); 1: homogeneous kernel map of the
+                           // intersection kernel with one frequency (3 features per bin)
+  float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map
+  int feature_levels = 0;  // pyramid levels in the feature map, finest first (0: all)
   int fit_samples = 1024;  // query samples used to fit the principal subspace (<= 0: all)
   std::uint64_t seed = 1;  // which query samples fit the subspace (reproducible)
+  bool int8_scan = true;   // 8-bit coordinates in the scan where the CPU has AVX-512 VNNI
+                           // (4x the products per instruction; else the float scan)
   int threads = 1;         // build and match threads (0: TBB default, 1: calling thread)
 };
 

@@ -164,3 +164,46 @@ TEST(Cli, NewerSchemaIsRefused) {
   EXPECT_TRUE(one_line_error(r)) << r.err;
   EXPECT_NE(r.err.find("newer"), std::string::npos) << r.err;
 }
+
+TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
+  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test" / "suggest";
+  fs::remove_all(dir);
+  ASSERT_EQ(run_inspire("generate-library --out " + (dir / "lib").string() + " --per-class 2").code, 0);
+  const fs::path lib = dir / "lib.inspire";
+  RunResult r = run_inspire("index " + (dir / "lib").string() + " --library " + lib.string() + " --samples 1500 -q --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Query: a library chair (any mesh works; the library model itself is excluded nowhere, so
+  // its own parts are matched and other models give the suggestions).
+  const fs::path query = dir / "lib" / "Chair" / "7.off";
+  ASSERT_TRUE(fs::exists(query));
+  const fs::path out = dir / "out";
+  r = run_inspire("suggest " + query.string() + " --library " + lib.string() + " --out " + out.string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j.contains("suggestions"));
+  ASSERT_FALSE(j["suggestions"].empty()) << r.out;
+  const auto first = j["suggestions"][0];
+  for (const char* key : {"id", "model", "segment", "score", "rank", "faces", "bbox", "file"}) EXPECT_TRUE(first.contains(key)) << key;
+  EXPECT_TRUE(fs::exists(out / first["file"].get<std::string>()));
+  EXPECT_TRUE(fs::exists(out / "suggestions.json"));
+  EXPECT_TRUE(fs::exists(out / "contact_sheet.png"));
+  // The exported suggestion is a mesh with the manifest's face count.
+  r = run_inspire("segment " + (out / first["file"].get<std::string>()).string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["faces"].get<std::size_t>(), first["faces"].get<std::size_t>());
+
+  // Feedback with an id that does not exist, and a malformed id.
+  EXPECT_TRUE(one_line_error(run_inspire("suggest " + query.string() + " --library " + lib.string() + " --more-like 9999.0")));
+  EXPECT_TRUE(one_line_error(run_inspire("suggest " + query.string() + " --library " + lib.string() + " --fewer-like wing")));
+  // A valid feedback id changes nothing fatal.
+  r = run_inspire("suggest " + query.string() + " --library " + lib.string() + " --fewer-like " + first["id"].get<std::string>() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const auto& s : nlohmann::json::parse(r.out)["suggestions"]) EXPECT_NE(s["id"], first["id"]);
+  // A single flat quad: an answer, not a crash.
+  const fs::path quad = dir / "quad.obj";
+  std::ofstream(quad) << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+  r = run_inspire("suggest " + quad.string() + " --library " + lib.string() + " --json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  // A library indexed before segmentation existed has nothing to suggest from: clear error.
+  EXPECT_TRUE(one_line_error(run_inspire("suggest " + quad.string() + " --library /nonexistent.inspire")));
+}

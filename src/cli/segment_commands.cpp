@@ -1,0 +1,129 @@
+// inspire segment / inspire render
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include "cli/subcommands.h"
+#include "core/error.h"
+#include "io/export_mesh.h"
+#include "io/load_mesh.h"
+#include "library/analyze.h"
+#include "render/offscreen_renderer.h"
+#include "render/palette.h"
+#include "render/png_writer.h"
+#include "segmentation/segment_mesh.h"
+
+namespace inspire {
+namespace fs = std::filesystem;
+
+namespace {
+
+// The mesh (original units) and its segmentation computed in the unit cube.
+struct Segmented {
+  Mesh mesh;
+  SegmentationResult seg;
+};
+
+Segmented segment_file(const std::string& path) {
+  Segmented s;
+  s.mesh = load_mesh(path).mesh;
+  AnalyzeOptions ao;
+  ShapeAnalysis a = analyze_mesh(s.mesh, ao);
+  s.seg = segment_mesh(a.mesh, a.samples, ao.segmentation);
+  return s;
+}
+
+struct SegmentArgs {
+  std::string mesh, out;
+  bool json = false;
+};
+
+int run_segment(const SegmentArgs& a) {
+  const Segmented s = segment_file(a.mesh);
+  if (!a.out.empty()) {
+    // One node per segment, coloured, so any viewer shows the parts.
+    std::vector<Mesh> parts(static_cast<std::size_t>(s.seg.num_segments));
+    std::vector<ExportPart> out;
+    for (int g = 0; g < s.seg.num_segments; ++g) {
+      std::vector<int> faces;
+      for (int f = 0; f < s.mesh.num_faces(); ++f)
+        if (s.seg.face_segment[static_cast<std::size_t>(f)] == g) faces.push_back(f);
+      parts[static_cast<std::size_t>(g)] = extract_faces(s.mesh, faces);
+    }
+    for (int g = 0; g < s.seg.num_segments; ++g)
+      if (parts[static_cast<std::size_t>(g)].num_faces() > 0)
+        out.push_back({"segment_" + std::to_string(g), &parts[static_cast<std::size_t>(g)], segment_color(g)});
+    export_meshes(out, a.out);
+  }
+  nlohmann::json segs = nlohmann::json::array();
+  for (int g = 0; g < s.seg.num_segments; ++g) {
+    const SegmentStats& st = s.seg.segments[static_cast<std::size_t>(g)];
+    segs.push_back({{"segment", g}, {"faces", st.faces}, {"area", st.area}, {"samples", st.samples}});
+  }
+  nlohmann::json j = {{"mesh", a.mesh},
+                      {"faces", s.mesh.num_faces()},
+                      {"segments", segs},
+                      {"num_segments", s.seg.num_segments},
+                      {"symmetry", s.seg.symmetry.found},
+                      {"seconds", s.seg.timings.total}};
+  if (!a.out.empty()) j["out"] = a.out;
+  if (a.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::printf("%d segments (%s symmetry plane) in %.2f s\n", s.seg.num_segments,
+                s.seg.symmetry.found ? "with a" : "no", s.seg.timings.total);
+    for (const auto& g : segs)
+      std::printf("  segment %-3d %7d faces  area %.4g\n", g["segment"].get<int>(), g["faces"].get<int>(),
+                  g["area"].get<double>());
+  }
+  return 0;
+}
+
+struct RenderArgs {
+  std::string mesh, out;
+  bool segments = false;
+  int size = 512;
+};
+
+int run_render(const RenderArgs& a) {
+  RenderOptions ro;
+  ro.width = ro.height = a.size;
+  ro.label_views = true;
+  RenderItem item;
+  Segmented s;
+  if (a.segments) {
+    s = segment_file(a.mesh);
+    item.face_colors = face_colors_from_labels(s.seg.face_segment);
+  } else {
+    s.mesh = load_mesh(a.mesh).mesh;
+  }
+  item.mesh = &s.mesh;
+  OffscreenRenderer renderer;
+  write_png(renderer.render({item}, ro), a.out);
+  std::printf("wrote %s\n", a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void register_segment_commands(CLI::App& app, Action& action) {
+  auto sa = std::make_shared<SegmentArgs>();
+  CLI::App* seg = app.add_subcommand("segment", "Segment a mesh into components (paper section 3.1)");
+  seg->add_option("mesh", sa->mesh, "Mesh file")->required();
+  seg->add_option("--out,-o", sa->out, "Write the mesh with one coloured node per segment (.glb, .ply, .obj, .fbx)");
+  seg->add_flag("--json", sa->json, "Per-segment face count and area as JSON");
+  seg->callback([&action, sa] { action = [sa] { return run_segment(*sa); }; });
+
+  auto ra = std::make_shared<RenderArgs>();
+  CLI::App* ren = app.add_subcommand("render", "Off-screen picture of a mesh from several views");
+  ren->add_option("mesh", ra->mesh, "Mesh file")->required();
+  ren->add_option("--out,-o", ra->out, "PNG file")->required();
+  ren->add_flag("--segments", ra->segments, "Colour the segments");
+  ren->add_option("--size", ra->size, "Pixels per view")->check(CLI::Range(64, 4096));
+  ren->callback([&action, ra] { action = [ra] { return run_render(*ra); }; });
+}
+
+}  // namespace inspire

@@ -1,0 +1,862 @@
+#include "descriptors/local_signature.h"
+
+#include <immintrin.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <numeric>
+#include <string>
+
+#include "core/error.h"
+
+namespace inspire {
+
+namespace {
+
+bool is_pow2(int v) { return v > 0 && (v & (v - 1)) == 0; }
+
+// Runs fn(begin, end) over [0, n) in blocks, on the calling thread when threads == 1, else in
+// a TBB arena of `threads` (0: default concurrency).
+template <class Fn>
+void parallel_blocks(int n, int threads, int grain, const Fn& fn) {
+  if (n <= 0) return;
+  if (threads == 1 || n <= grain) {
+    fn(0, n);
+    return;
+  }
+  auto body = [&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, grain),
+                      [&](const tbb::blocked_range<int>& r) { fn(r.begin(), r.end()); });
+  };
+  if (threads > 1) {
+    tbb::task_arena arena(threads);
+    arena.execute(body);
+  } else {
+    body();
+  }
+}
+
+// Levels of a rows x cols pyramid, finest first, excluding the final 1 x 1 level.
+std::vector<std::pair<int, int>> pyramid_dims(int rows, int cols) {
+  std::vector<std::pair<int, int>> d;
+  while (rows * cols > 1) {
+    d.emplace_back(rows, cols);
+    rows = std::max(1, rows / 2);
+    cols = std::max(1, cols / 2);
+  }
+  return d;
+}
+
+// Sums 2 x 2 blocks (an axis of size 1 stays 1) of a rows x cols integer histogram.
+template <class In, class Out>
+void coarsen(const In* src, int rows, int cols, Out* dst) {
+  const int r2 = std::max(1, rows / 2), c2 = std::max(1, cols / 2);
+  const int fr = rows / r2, fc = cols / c2;  // 1 or 2
+  for (int r = 0; r < r2; ++r)
+    for (int c = 0; c < c2; ++c) {
+      std::uint32_t s = 0;
+      for (int a = 0; a < fr; ++a)
+        for (int b = 0; b < fc; ++b) s += src[(r * fr + a) * cols + c * fc + b];
+      dst[r * c2 + c] = static_cast<Out>(s);
+    }
+}
+
+// Quantizes a float histogram (positive mass) to integer counts summing exactly to `total`
+// (largest-remainder rounding over the non-zero bins).
+void quantize_exact(const float* v, int n, int total, std::uint16_t* out, std::vector<float>& frac_buf,
+                    std::vector<int>& idx_buf) {
+  idx_buf.clear();
+  double mass = 0;
+  for (int i = 0; i < n; ++i) {
+    out[i] = 0;
+    if (v[i] > 0) {
+      idx_buf.push_back(i);
+      mass += v[i];
+    }
+  }
+  const float s = static_cast<float>(total / mass);
+  frac_buf.resize(static_cast<size_t>(n));
+  int sum = 0;
+  for (int i : idx_buf) {
+    const float x = v[i] * s;
+    const int f = std::min(static_cast<int>(x), total);  // x >= 0: truncation is floor
+    out[i] = static_cast<std::uint16_t>(f);
+    sum += f;
+    frac_buf[static_cast<size_t>(i)] = x - static_cast<float>(f);
+  }
+  const int rem = std::min(total - sum, static_cast<int>(idx_buf.size()));  // float rounding can leave rem
+  if (rem <= 0) {                                                          // slightly off; fix below
+    for (size_t k = 0; sum > total && k < idx_buf.size(); ++k) {
+      const int i = idx_buf[k];
+      const int d = std::min<int>(out[i], sum - total);
+      out[i] = static_cast<std::uint16_t>(out[i] - d);
+      sum -= d;
+    }
+    return;
+  }
+  std::nth_element(idx_buf.begin(), idx_buf.begin() + (rem - 1), idx_buf.end(), [&](int a, int b) {
+    const float fa = frac_buf[static_cast<size_t>(a)], fb = frac_buf[static_cast<size_t>(b)];
+    return fa != fb ? fa > fb : a < b;
+  });
+  for (int k = 0; k < rem; ++k) ++out[idx_buf[static_cast<size_t>(k)]];
+  sum += rem;
+  for (size_t k = 0; sum < total; k = (k + 1) % idx_buf.size()) {  // only after float round-off
+    ++out[idx_buf[k]];
+    ++sum;
+  }
+}
+
+void check_options(const LocalSignatureOptions& o) {
+  auto bad = [](const std::string& m) { throw InputError("local signature options: " + m); };
+  if (!is_pow2(o.spin_bins) || o.spin_bins < 2 || o.spin_bins > 256) bad("spin_bins must be a power of two in [2, 256]");
+  if (!is_pow2(o.sdf_bins) || o.sdf_bins < 2 || o.sdf_bins > 256) bad("sdf_bins must be a power of two in [2, 256]");
+  if (!is_pow2(o.dist_bins) || o.dist_bins < 2 || o.dist_bins > 256) bad("dist_bins must be a power of two in [2, 256]");
+  if (!(o.spin_extent > 0) || !std::isfinite(o.spin_extent)) bad("spin_extent must be positive");
+  if (!(o.radius > 0) || !std::isfinite(o.radius)) bad("radius must be positive");
+  if (!(o.sdf_max > 0) || !std::isfinite(o.sdf_max)) bad("sdf_max must be positive");
+  if (!(o.attenuation > 0) || !(o.attenuation <= 1)) bad("attenuation must be in (0, 1]");
+  if (o.threads < 0) bad("threads must be >= 0");
+}
+
+void check_samples(const SampleSet& s, bool need_sdf) {
+  const int n = s.size();
+  if (s.N.rows() != n) throw InputError("samples: " + std::to_string(n) + " positions but " + std::to_string(s.N.rows()) + " normals");
+  if (need_sdf && static_cast<int>(s.sdf.size()) != n)
+    throw InputError("samples: local signatures need the SDF of every sample (" + std::to_string(n) +
+                     " samples, " + std::to_string(s.sdf.size()) + " SDF values); run the shape diameter step first");
+  if (!s.P.allFinite() || !s.N.allFinite()) throw InputError("samples: a position or normal is not finite");
+  if (need_sdf)
+    for (float v : s.sdf)
+      if (!std::isfinite(v)) throw InputError("samples: an SDF value is not finite");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Orientation evidence gathered during the pair pass.
+
+struct OrientationParams {
+  float c = 0;       // cylinder radius around the normal line; also the minimum |beta| of a hit
+  float c2 = 0;
+  float near2 = 0;   // squared radius of the neighbourhood used for propagation
+  Vec3 centroid = Vec3::Zero();
+};
+
+// Median nearest-neighbour distance over a deterministic subset of at most 256 samples.
+float median_spacing(const MatX3f& P) {
+  const int n = static_cast<int>(P.rows());
+  if (n < 2) return 0.01f;
+  const int m = std::min(n, 256);
+  std::vector<float> d(static_cast<size_t>(m));
+  for (int k = 0; k < m; ++k) {
+    const int i = static_cast<int>(static_cast<long long>(k) * n / m);
+    float best = std::numeric_limits<float>::infinity();
+    for (int j = 0; j < n; ++j) {
+      if (j == i) continue;
+      const float d2 = (P.row(j) - P.row(i)).squaredNorm();
+      if (d2 > 0) best = std::min(best, d2);
+    }
+    d[static_cast<size_t>(k)] = std::isfinite(best) ? std::sqrt(best) : 0.01f;
+  }
+  std::nth_element(d.begin(), d.begin() + m / 2, d.end());
+  return std::max(d[static_cast<size_t>(m / 2)], 1e-4f);
+}
+
+OrientationParams orientation_params(const SampleSet& s) {
+  OrientationParams o;
+  const float m = median_spacing(s.P);
+  // 2.5 median spacings: about 4 samples fall in the cylinder where a sheet crosses it
+  // perpendicularly (Poisson: a crossing is missed about 1% of the time).
+  o.c = 2.5f * m;
+  o.c2 = o.c * o.c;
+  o.near2 = 4.0f * o.c2;
+  if (s.size() > 0) o.centroid = s.P.colwise().mean().transpose();
+  return o;
+}
+
+struct Vote {
+  std::int8_t sign = 1;  // raw outward sign for the stored normal
+  float confidence = 0;
+};
+
+// Number of surface crossings among sorted |beta| values: a new crossing starts after a gap
+// larger than `gap`.
+int count_crossings(std::vector<float>& v, float gap) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  int k = 1;
+  for (size_t i = 1; i < v.size(); ++i)
+    if (v[i] - v[i - 1] > gap) ++k;
+  return k;
+}
+
+Vote decide_vote(std::vector<float>& front, std::vector<float>& back, const Vec3& p, const Vec3& n,
+                 const OrientationParams& op) {
+  const int kf = count_crossings(front, op.c), kb = count_crossings(back, op.c);
+  Vote v;
+  if ((kf + kb) % 2 == 1) {
+    // The odd side is inward: when the back side is odd the normal already points out.
+    v.sign = (kb % 2 == 1) ? 1 : -1;
+    v.confidence = 1.0f;
+  } else if (kf != kb) {
+    v.sign = kf < kb ? 1 : -1;
+    v.confidence = 0.5f;
+  } else {
+    const Vec3 d = p - op.centroid;
+    const float len = d.norm();
+    const float cosv = len > 0 ? n.dot(d) / len : 0.0f;
+    v.sign = cosv >= 0 ? 1 : -1;
+    v.confidence = 0.25f * std::abs(cosv);
+  }
+  return v;
+}
+
+// Propagates votes over the neighbour graph: rel[k] = +1 when the stored normals of i and
+// nbr[k] agree in sign, -1 when opposed.
+std::vector<std::int8_t> reconcile(const std::vector<Vote>& votes, const std::vector<std::vector<std::pair<int, std::int8_t>>>& nbrs) {
+  const size_t n = votes.size();
+  std::vector<std::int8_t> s(n);
+  for (size_t i = 0; i < n; ++i) s[i] = votes[i].sign;
+  // Unanimous coplanar neighbours (weight 2) override one sample's own decisive vote
+  // (weight <= 1); a split neighbourhood leaves the decision to the sample's own evidence.
+  const float mu = 2.0f;
+  for (int iter = 0; iter < 12; ++iter) {
+    bool changed = false;
+    for (size_t i = 0; i < n; ++i) {
+      const auto& nb = nbrs[i];
+      float agree = 0;
+      for (const auto& [j, rel] : nb) agree += static_cast<float>(rel * s[static_cast<size_t>(j)]);
+      const float v = votes[i].confidence * votes[i].sign + (nb.empty() ? 0.0f : mu * agree / static_cast<float>(nb.size()));
+      const std::int8_t ns = v > 0 ? 1 : (v < 0 ? -1 : votes[i].sign);
+      if (ns != s[i]) {
+        s[i] = ns;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The O(N^2) pass: spin images (with the stored normal), SDF-distance histograms and the
+// orientation evidence of each sample.
+//
+// Splatting: each other sample is counted in a grid of twice the resolution per axis (one
+// integer increment), and the grid is then folded to the output resolution with the tent
+// weights (1/4, 3/4, 3/4, 1/4): the same as a bilinear splat of the point moved to the centre
+// of its half-bin, at a quarter of the cost of four scattered float adds per pair. Mass past
+// an edge folds into the edge bin.
+
+// Per-pair mapping parameters of one source sample.
+struct MapParams {
+  float px, py, pz, nx, ny, nz;
+  float ka, kb, E;       // spin: fine col = alpha * ka, fine row = (beta + E) * kb
+  int sfc, sfr;          // spin fine grid columns, rows
+  float R2, kd, ks;      // hist: inside when r2 < R2; fine col = dist * kd, fine row = sdf * ks
+  int hfc, hfr;          // hist fine grid columns, rows
+  float flag_r2, flag_a2;  // orientation candidates: r2 < flag_r2 or alpha^2 < flag_a2
+};
+
+// Writes for j in [0, n): spin fine-cell index, hist fine-cell index (-1 outside the radius),
+// and a flag for orientation candidates.
+void map_scalar(const MapParams& m, const float* X, const float* Y, const float* Z, const float* S, int n,
+                std::int32_t* is, std::int32_t* ih, std::uint8_t* flag) {
+  for (int j = 0; j < n; ++j) {
+    const float dx = X[j] - m.px, dy = Y[j] - m.py, dz = Z[j] - m.pz;
+    const float b = m.nx * dx + m.ny * dy + m.nz * dz;
+    const float r2 = dx * dx + dy * dy + dz * dz;
+    const float a2 = std::max(r2 - b * b, 0.0f);
+    const int c = std::min(static_cast<int>(std::sqrt(a2) * m.ka), m.sfc - 1);
+    const int r = std::clamp(static_cast<int>(std::max(b + m.E, 0.0f) * m.kb), 0, m.sfr - 1);
+    is[j] = r * m.sfc + c;
+    if (r2 < m.R2) {
+      const int hc = std::min(static_cast<int>(std::sqrt(r2) * m.kd), m.hfc - 1);
+      const int hr = std::min(static_cast<int>(std::max(S[j], 0.0f) * m.ks), m.hfr - 1);
+      ih[j] = hr * m.hfc + hc;
+    } else {
+      ih[j] = -1;
+    }
+    flag[j] = (r2 < m.flag_r2 || a2 < m.flag_a2) ? 1 : 0;
+  }
+}
+
+__attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const float* X, const float* Y, const float* Z,
+                                                  const float* S, int n, std::int32_t* is, std::int32_t* ih,
+                                                  std::uint8_t* flag) {
+  const __m256 px = _mm256_set1_ps(m.px), py = _mm256_set1_ps(m.py), pz = _mm256_set1_ps(m.pz);
+  const __m256 nx = _mm256_set1_ps(m.nx), ny = _mm256_set1_ps(m.ny), nz = _mm256_set1_ps(m.nz);
+  const __m256 ka = _mm256_set1_ps(m.ka), kb = _mm256_set1_ps(m.kb), E = _mm256_set1_ps(m.E);
+  const __m256 R2 = _mm256_set1_ps(m.R2), kd = _mm256_set1_ps(m.kd), ks = _mm256_set1_ps(m.ks);
+  const __m256 fr2 = _mm256_set1_ps(m.flag_r2), fa2 = _mm256_set1_ps(m.flag_a2), zero = _mm256_setzero_ps();
+  const __m256i sc_max = _mm256_set1_epi32(m.sfc - 1), sr_max = _mm256_set1_epi32(m.sfr - 1);
+  const __m256i hc_max = _mm256_set1_epi32(m.hfc - 1), hr_max = _mm256_set1_epi32(m.hfr - 1);
+  const __m256i sfc = _mm256_set1_epi32(m.sfc), hfc = _mm256_set1_epi32(m.hfc), minus1 = _mm256_set1_epi32(-1);
+  int j = 0;
+  for (; j + 8 <= n; j += 8) {
+    const __m256 dx = _mm256_sub_ps(_mm256_loadu_ps(X + j), px);
+    const __m256 dy = _mm256_sub_ps(_mm256_loadu_ps(Y + j), py);
+    const __m256 dz = _mm256_sub_ps(_mm256_loadu_ps(Z + j), pz);
+    const __m256 b = _mm256_fmadd_ps(nz, dz, _mm256_fmadd_ps(ny, dy, _mm256_mul_ps(nx, dx)));
+    const __m256 r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
+    const __m256 a2 = _mm256_max_ps(_mm256_fnmadd_ps(b, b, r2), zero);
+    const __m256i c = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(a2), ka)), sc_max);
+    const __m256i r = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_max_ps(_mm256_add_ps(b, E), zero), kb)), sr_max);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(is + j), _mm256_add_epi32(_mm256_mullo_epi32(r, sfc), c));
+    const __m256i hc = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(r2), kd)), hc_max);
+    const __m256i hr = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_max_ps(_mm256_loadu_ps(S + j), zero), ks)), hr_max);
+    const __m256i hidx = _mm256_add_epi32(_mm256_mullo_epi32(hr, hfc), hc);
+    const __m256 inside = _mm256_cmp_ps(r2, R2, _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(ih + j), _mm256_blendv_epi8(minus1, hidx, _mm256_castps_si256(inside)));
+    const __m256 f = _mm256_or_ps(_mm256_cmp_ps(r2, fr2, _CMP_LT_OQ), _mm256_cmp_ps(a2, fa2, _CMP_LT_OQ));
+    const int mask = _mm256_movemask_ps(f);
+    for (int k = 0; k < 8; ++k) flag[j + k] = static_cast<std::uint8_t>((mask >> k) & 1);
+  }
+  if (j < n) map_scalar(m, X + j, Y + j, Z + j, S + j, n - j, is + j, ih + j, flag + j);
+}
+
+using MapKernel = void (*)(const MapParams&, const float*, const float*, const float*, const float*, int, std::int32_t*,
+                           std::int32_t*, std::uint8_t*);
+MapKernel pick_map_kernel() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return map_avx2;
+  return map_scalar;
+}
+const MapKernel kMapKernel = pick_map_kernel();
+
+// Folds a (2 rows) x (2 cols) grid of counts to rows x cols floats with tent weights
+// (1/4, 3/4, 3/4, 1/4) per axis; mass past an edge stays in the edge bin.
+void fold_tent(const std::uint32_t* fine, int rows, int cols, float* out, std::vector<float>& tmp) {
+  const int fr = 2 * rows, fc = 2 * cols;
+  tmp.assign(static_cast<size_t>(fr) * cols, 0.0f);  // columns folded
+  std::vector<bool> row_used(static_cast<size_t>(fr), false);
+  for (int r = 0; r < fr; ++r) {
+    const std::uint32_t* f = fine + static_cast<size_t>(r) * fc;
+    float* t = tmp.data() + static_cast<size_t>(r) * cols;
+    for (int m = 0; m < fc; ++m) {
+      if (f[m] == 0) continue;
+      row_used[static_cast<size_t>(r)] = true;
+      const float v = static_cast<float>(f[m]);
+      const int k = m / 2;
+      const int other = std::clamp((m % 2 == 0) ? k - 1 : k + 1, 0, cols - 1);
+      t[k] += 0.75f * v;
+      t[other] += 0.25f * v;
+    }
+  }
+  std::fill(out, out + static_cast<size_t>(rows) * cols, 0.0f);
+  for (int m = 0; m < fr; ++m) {
+    if (!row_used[static_cast<size_t>(m)]) continue;
+    const int k = m / 2;
+    const int other = std::clamp((m % 2 == 0) ? k - 1 : k + 1, 0, rows - 1);
+    const float* t = tmp.data() + static_cast<size_t>(m) * cols;
+    float* o0 = out + static_cast<size_t>(k) * cols;
+    float* o1 = out + static_cast<size_t>(other) * cols;
+    for (int c = 0; c < cols; ++c) {
+      o0[c] += 0.75f * t[c];
+      o1[c] += 0.25f * t[c];
+    }
+  }
+}
+
+struct PassOutput {
+  LocalSignatures* sig = nullptr;  // receives each sample's histograms (with the stored normal)
+  std::vector<Vote> votes;
+  std::vector<std::vector<std::pair<int, std::int8_t>>> nbrs;
+};
+
+void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_images, bool want_orientation,
+               const OrientationParams& op, PassOutput& out) {
+  const int n = s.size();
+  const int sb = o.spin_bins, hs = o.sdf_bins, hd = o.dist_bins;
+  if (want_orientation) {
+    out.votes.assign(static_cast<size_t>(n), Vote{});
+    out.nbrs.assign(static_cast<size_t>(n), {});
+  }
+  // Structure-of-arrays copies for the vectorized mapping.
+  std::vector<float> X(static_cast<size_t>(n)), Y(static_cast<size_t>(n)), Z(static_cast<size_t>(n)), S(static_cast<size_t>(n), 0.0f);
+  for (int j = 0; j < n; ++j) {
+    X[static_cast<size_t>(j)] = s.P(j, 0);
+    Y[static_cast<size_t>(j)] = s.P(j, 1);
+    Z[static_cast<size_t>(j)] = s.P(j, 2);
+    if (!s.sdf.empty()) S[static_cast<size_t>(j)] = s.sdf[static_cast<size_t>(j)];
+  }
+  MapParams base{};
+  base.E = o.spin_extent;
+  base.sfc = 2 * sb;
+  base.sfr = 2 * sb;
+  base.ka = static_cast<float>(base.sfc) / o.spin_extent;
+  base.kb = static_cast<float>(base.sfr) / (2 * o.spin_extent);
+  base.R2 = want_images ? o.radius * o.radius : -1.0f;
+  base.hfc = 2 * hd;
+  base.hfr = 2 * hs;
+  base.kd = static_cast<float>(base.hfc) / o.radius;
+  base.ks = static_cast<float>(base.hfr) / o.sdf_max;
+  base.flag_r2 = want_orientation ? op.near2 : -1.0f;
+  base.flag_a2 = want_orientation ? op.c2 : -1.0f;
+
+  parallel_blocks(n, o.threads, 64, [&](int begin, int end) {
+    std::vector<std::int32_t> is(static_cast<size_t>(n)), ih(static_cast<size_t>(n));
+    std::vector<std::uint8_t> flag(static_cast<size_t>(n));
+    std::vector<std::uint32_t> spin_fine(static_cast<size_t>(base.sfc) * base.sfr), hist_fine(static_cast<size_t>(base.hfc) * base.hfr);
+    std::vector<float> tmp, front, back, spin_img(static_cast<size_t>(sb) * sb), hist_img(static_cast<size_t>(hs) * hd);
+    std::vector<std::pair<int, std::int8_t>> unused;
+    for (int i = begin; i < end; ++i) {
+      Vec3 nv = s.N.row(i).transpose();
+      const float nl = nv.norm();
+      nv = nl > 0.5f ? Vec3(nv / nl) : Vec3::UnitZ();  // degenerate normal: any fixed axis
+      MapParams m = base;
+      m.px = X[static_cast<size_t>(i)];
+      m.py = Y[static_cast<size_t>(i)];
+      m.pz = Z[static_cast<size_t>(i)];
+      m.nx = nv.x();
+      m.ny = nv.y();
+      m.nz = nv.z();
+      kMapKernel(m, X.data(), Y.data(), Z.data(), S.data(), n, is.data(), ih.data(), flag.data());
+      if (want_images) {
+        std::fill(spin_fine.begin(), spin_fine.end(), 0u);
+        std::fill(hist_fine.begin(), hist_fine.end(), 0u);
+        std::uint32_t* sf = spin_fine.data();
+        std::uint32_t* hf = hist_fine.data();
+        for (int j = 0; j < n; ++j) {
+          ++sf[is[static_cast<size_t>(j)]];
+          const std::int32_t h = ih[static_cast<size_t>(j)];
+          if (h >= 0) ++hf[h];
+        }
+        fold_tent(sf, sb, sb, spin_img.data(), tmp);
+        fold_tent(hf, hs, hd, hist_img.data(), tmp);
+        out.sig->set(i, spin_img.data(), hist_img.data());  // both hold the sample itself: never empty
+      }
+      if (!want_orientation) continue;
+      front.clear();
+      back.clear();
+      auto& nb = out.nbrs[static_cast<size_t>(i)];
+      for (int j = 0; j < n; ++j) {
+        if (!flag[static_cast<size_t>(j)] || j == i) continue;
+        const float dx = X[static_cast<size_t>(j)] - m.px, dy = Y[static_cast<size_t>(j)] - m.py, dz = Z[static_cast<size_t>(j)] - m.pz;
+        const float b = m.nx * dx + m.ny * dy + m.nz * dz;
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        const float a2 = std::max(d2 - b * b, 0.0f);
+        const float ab = std::abs(b);
+        if (a2 < op.c2 && ab > op.c) (b > 0 ? front : back).push_back(ab);
+        if (d2 < op.near2 && ab * ab < 0.09f * a2) {  // nearly coplanar: |beta| < 0.3 alpha
+          const float dn = m.nx * s.N(j, 0) + m.ny * s.N(j, 1) + m.nz * s.N(j, 2);
+          if (std::abs(dn) > 0.7f * s.N.row(j).norm() && nb.size() < 32) nb.emplace_back(j, dn > 0 ? 1 : -1);
+        }
+      }
+      out.votes[static_cast<size_t>(i)] = decide_vote(front, back, Vec3(m.px, m.py, m.pz), nv, op);
+    }
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// SIMD kernels: weighted sums of minima over the spin and SDF-distance parts of two rows.
+
+struct PartSums {
+  std::int32_t spin, hist;
+};
+
+using SimKernel = PartSums (*)(const std::uint16_t*, const std::uint16_t*, const std::int16_t*, std::size_t, std::size_t);
+
+PartSums sim_generic(const std::uint16_t* a, const std::uint16_t* b, const std::int16_t* w, std::size_t spin_n,
+                     std::size_t total_n) {
+  std::int32_t s = 0, h = 0;
+  for (std::size_t k = 0; k < spin_n; ++k) s += static_cast<std::int32_t>(std::min(a[k], b[k])) * w[k];
+  for (std::size_t k = spin_n; k < total_n; ++k) h += static_cast<std::int32_t>(std::min(a[k], b[k])) * w[k];
+  return {s, h};
+}
+
+__attribute__((target("avx2"))) inline std::int32_t hsum256(__m256i v) {
+  __m128i x = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  x = _mm_add_epi32(x, _mm_shuffle_epi32(x, 0x4e));
+  x = _mm_add_epi32(x, _mm_shuffle_epi32(x, 0xb1));
+  return _mm_cvtsi128_si32(x);
+}
+
+__attribute__((target("avx2"))) std::int32_t part_avx2(const std::uint16_t* a, const std::uint16_t* b,
+                                                        const std::int16_t* w, std::size_t from, std::size_t to) {
+  __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
+  std::size_t k = from;
+  for (; k + 32 <= to; k += 32) {
+    const __m256i m0 = _mm256_min_epu16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a + k)),
+                                        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + k)));
+    const __m256i m1 = _mm256_min_epu16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a + k + 16)),
+                                        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b + k + 16)));
+    acc0 = _mm256_add_epi32(acc0, _mm256_madd_epi16(m0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + k))));
+    acc1 = _mm256_add_epi32(acc1, _mm256_madd_epi16(m1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + k + 16))));
+  }
+  return hsum256(_mm256_add_epi32(acc0, acc1));
+}
+
+__attribute__((target("avx2"))) PartSums sim_avx2(const std::uint16_t* a, const std::uint16_t* b, const std::int16_t* w,
+                                                  std::size_t spin_n, std::size_t total_n) {
+  return {part_avx2(a, b, w, 0, spin_n), part_avx2(a, b, w, spin_n, total_n)};
+}
+
+__attribute__((target("avx512f,avx512bw"))) std::int32_t part_avx512(const std::uint16_t* a, const std::uint16_t* b,
+                                                                     const std::int16_t* w, std::size_t from,
+                                                                     std::size_t to) {
+  __m512i acc0 = _mm512_setzero_si512(), acc1 = _mm512_setzero_si512();
+  std::size_t k = from;
+  for (; k + 64 <= to; k += 64) {
+    const __m512i m0 = _mm512_min_epu16(_mm512_loadu_si512(a + k), _mm512_loadu_si512(b + k));
+    const __m512i m1 = _mm512_min_epu16(_mm512_loadu_si512(a + k + 32), _mm512_loadu_si512(b + k + 32));
+    acc0 = _mm512_add_epi32(acc0, _mm512_madd_epi16(m0, _mm512_loadu_si512(w + k)));
+    acc1 = _mm512_add_epi32(acc1, _mm512_madd_epi16(m1, _mm512_loadu_si512(w + k + 32)));
+  }
+  if (k < to) {  // parts are multiples of 32 values
+    const __m512i m0 = _mm512_min_epu16(_mm512_loadu_si512(a + k), _mm512_loadu_si512(b + k));
+    acc0 = _mm512_add_epi32(acc0, _mm512_madd_epi16(m0, _mm512_loadu_si512(w + k)));
+  }
+  // (_mm512_reduce_add_epi32 trips a -Wuninitialized false positive in GCC 12's headers.)
+  alignas(64) std::int32_t lanes[16];
+  _mm512_store_si512(lanes, _mm512_add_epi32(acc0, acc1));
+  std::int32_t s = 0;
+  for (int l = 0; l < 16; ++l) s += lanes[l];
+  return s;
+}
+
+__attribute__((target("avx512f,avx512bw"))) PartSums sim_avx512(const std::uint16_t* a, const std::uint16_t* b,
+                                                                const std::int16_t* w, std::size_t spin_n,
+                                                                std::size_t total_n) {
+  return {part_avx512(a, b, w, 0, spin_n), part_avx512(a, b, w, spin_n, total_n)};
+}
+
+SimKernel pick_kernel() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512f")) return sim_avx512;
+  if (__builtin_cpu_supports("avx2")) return sim_avx2;
+  return sim_generic;
+}
+
+const SimKernel kSimKernel = pick_kernel();
+
+// ---------------------------------------------------------------------------------------------
+// Blob format (little-endian), version 1:
+//   "ILS1" | u32 version=1 | u32 n | u16 spin_bins, sdf_bins, dist_bins | u16 bits (8)
+//   | f32 spin_extent, radius, sdf_max, attenuation
+//   | per sample, per histogram (spin then SDF-distance): f32 max bin mass m, a bitmap of the
+//     non-zero bins (ceil(bins / 8) bytes), one byte per non-zero bin c in [1, 255] meaning
+//     mass m * (c / 255)^2 (square-root companding: fine steps for small bins)
+//   | u64 FNV-1a of everything before it.
+// On load each histogram is renormalized and requantized to kQuant counts; the coarser levels
+// are rebuilt.
+
+constexpr char kMagic[4] = {'I', 'L', 'S', '1'};
+constexpr std::uint32_t kVersion = 1;
+
+std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+struct Writer {
+  std::vector<std::uint8_t> out;
+  template <class T>
+  void put(T v) {
+    std::uint8_t b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    out.insert(out.end(), b, b + sizeof(T));
+  }
+};
+
+struct Reader {
+  const std::uint8_t* p;
+  std::size_t n, pos = 0;
+  template <class T>
+  T get(const char* what) {
+    if (pos + sizeof(T) > n) throw InputError(std::string("local signature blob: truncated while reading ") + what);
+    T v;
+    std::memcpy(&v, p + pos, sizeof(T));
+    pos += sizeof(T);
+    return v;
+  }
+  const std::uint8_t* take(std::size_t k, const char* what) {
+    if (pos + k > n) throw InputError(std::string("local signature blob: truncated while reading ") + what);
+    const std::uint8_t* r = p + pos;
+    pos += k;
+    return r;
+  }
+};
+
+void encode_hist(const std::uint16_t* h, int bins, Writer& w) {
+  std::uint16_t mx = 0;
+  for (int k = 0; k < bins; ++k) mx = std::max(mx, h[k]);
+  const float m = static_cast<float>(mx) / LocalSignatures::kQuant;
+  w.put<float>(m);
+  const size_t bm = static_cast<size_t>((bins + 7) / 8);
+  const size_t bitmap_at = w.out.size();
+  w.out.resize(w.out.size() + bm, 0);
+  for (int k = 0; k < bins; ++k) {
+    if (h[k] == 0 || mx == 0) continue;
+    const float c = std::round(255.0f * std::sqrt(static_cast<float>(h[k]) / mx));
+    const auto cb = static_cast<std::uint8_t>(std::clamp(c, 1.0f, 255.0f));
+    w.out[bitmap_at + static_cast<size_t>(k / 8)] |= static_cast<std::uint8_t>(1u << (k % 8));
+    w.out.push_back(cb);
+  }
+}
+
+void decode_hist(Reader& r, int bins, float* out, const char* what) {
+  const float m = r.get<float>(what);
+  if (!std::isfinite(m) || m < 0 || m > 1.0001f) throw InputError(std::string("local signature blob: bad bin scale in ") + what);
+  const std::uint8_t* bitmap = r.take(static_cast<size_t>((bins + 7) / 8), what);
+  for (int k = 0; k < bins; ++k) {
+    if (bitmap[k / 8] & (1u << (k % 8))) {
+      const float c = r.get<std::uint8_t>(what) / 255.0f;
+      if (c == 0) throw InputError(std::string("local signature blob: zero code for a non-empty bin in ") + what);
+      out[k] = m * c * c;
+    } else {
+      out[k] = 0;
+    }
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// LocalSignatures
+
+LocalSignatures::LocalSignatures(const Layout& layout, int n) : layout_(layout), n_(n) {
+  auto bad = [](const std::string& m) { throw InputError("local signature layout: " + m); };
+  for (int b : {layout.spin_bins, layout.sdf_bins, layout.dist_bins})
+    if (!is_pow2(b) || b < 2 || b > 256) bad("bins must be powers of two in [2, 256]");
+  if (!(layout.spin_extent > 0) || !std::isfinite(layout.spin_extent) || !(layout.radius > 0) ||
+      !std::isfinite(layout.radius) || !(layout.sdf_max > 0) || !std::isfinite(layout.sdf_max))
+    bad("extents must be positive");
+  if (!(layout.attenuation > 0) || !(layout.attenuation <= 1)) bad("attenuation must be in (0, 1]");
+  if (n < 0) bad("negative sample count");
+
+  auto part = [&](int rows, int cols, std::vector<std::int16_t>& w, std::int32_t& wtotal, std::int32_t& wtop) {
+    const auto dims = pyramid_dims(rows, cols);
+    std::int32_t total = 0;
+    for (size_t l = 0; l < dims.size(); ++l) {
+      const auto wl = static_cast<std::int16_t>(std::lround(1024.0 * std::pow(layout.attenuation, static_cast<double>(l))));
+      w.insert(w.end(), static_cast<size_t>(dims[l].first * dims[l].second), wl);
+      total += wl;
+    }
+    wtop = static_cast<std::int32_t>(std::lround(1024.0 * std::pow(layout.attenuation, static_cast<double>(dims.size()))));
+    total += wtop;
+    wtotal = total;
+    while (w.size() % 32 != 0) w.push_back(0);
+  };
+  std::vector<std::int16_t> ws, wh;
+  part(layout.spin_bins, layout.spin_bins, ws, spin_wtotal_, spin_wtop_);
+  part(layout.sdf_bins, layout.dist_bins, wh, hist_wtotal_, hist_wtop_);
+  spin_padded_ = ws.size();
+  stride_ = ws.size() + wh.size();
+  weights_ = ws;
+  weights_.insert(weights_.end(), wh.begin(), wh.end());
+  data_.assign(static_cast<size_t>(n) * stride_, 0);
+}
+
+void LocalSignatures::build_levels(std::uint16_t* row) const {
+  auto part = [](std::uint16_t* p, int rows, int cols) {
+    const auto dims = pyramid_dims(rows, cols);
+    for (size_t l = 0; l + 1 < dims.size(); ++l) {
+      std::uint16_t* next = p + dims[l].first * dims[l].second;
+      coarsen(p, dims[l].first, dims[l].second, next);
+      p = next;
+    }
+  };
+  part(row, layout_.spin_bins, layout_.spin_bins);
+  part(row + spin_padded_, layout_.sdf_bins, layout_.dist_bins);
+}
+
+void LocalSignatures::flip_spin(int i) {
+  std::uint16_t* r = mutable_row(i);
+  const int sb = layout_.spin_bins;
+  for (int a = 0, b = sb - 1; a < b; ++a, --b)
+    std::swap_ranges(r + static_cast<size_t>(a) * sb, r + static_cast<size_t>(a + 1) * sb, r + static_cast<size_t>(b) * sb);
+  build_levels(r);
+}
+
+void LocalSignatures::set(int i, const float* spin, const float* hist) {
+  if (i < 0 || i >= n_) throw InputError("local signatures: sample index " + std::to_string(i) + " out of range");
+  const int ns = layout_.spin_bins * layout_.spin_bins, nh = layout_.sdf_bins * layout_.dist_bins;
+  auto check = [](const float* v, int k, const char* what) {
+    double m = 0;
+    for (int j = 0; j < k; ++j) {
+      if (!(v[j] >= 0) || !std::isfinite(v[j])) throw InputError(std::string("local signatures: negative or non-finite bin in ") + what);
+      m += v[j];
+    }
+    if (!(m > 0)) throw InputError(std::string("local signatures: zero mass in ") + what);
+  };
+  check(spin, ns, "spin image");
+  check(hist, nh, "SDF-distance histogram");
+  std::uint16_t* r = mutable_row(i);
+  std::fill(r, r + stride_, 0);
+  std::vector<float> fb;
+  std::vector<int> ib;
+  quantize_exact(spin, ns, kQuant, r, fb, ib);
+  quantize_exact(hist, nh, kQuant, r + spin_padded_, fb, ib);
+  build_levels(r);
+}
+
+std::vector<float> LocalSignatures::spin_image(int i) const {
+  const int ns = layout_.spin_bins * layout_.spin_bins;
+  std::vector<float> v(static_cast<size_t>(ns));
+  const std::uint16_t* r = row(i);
+  for (int k = 0; k < ns; ++k) v[static_cast<size_t>(k)] = static_cast<float>(r[k]) / kQuant;
+  return v;
+}
+
+std::vector<float> LocalSignatures::sdf_distance_histogram(int i) const {
+  const int nh = layout_.sdf_bins * layout_.dist_bins;
+  std::vector<float> v(static_cast<size_t>(nh));
+  const std::uint16_t* r = row(i) + spin_padded_;
+  for (int k = 0; k < nh; ++k) v[static_cast<size_t>(k)] = static_cast<float>(r[k]) / kQuant;
+  return v;
+}
+
+std::vector<std::uint8_t> LocalSignatures::to_bytes() const {
+  Writer w;
+  w.out.insert(w.out.end(), kMagic, kMagic + 4);
+  w.put<std::uint32_t>(kVersion);
+  w.put<std::uint32_t>(static_cast<std::uint32_t>(n_));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(layout_.spin_bins));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(layout_.sdf_bins));
+  w.put<std::uint16_t>(static_cast<std::uint16_t>(layout_.dist_bins));
+  w.put<std::uint16_t>(8);
+  w.put<float>(layout_.spin_extent);
+  w.put<float>(layout_.radius);
+  w.put<float>(layout_.sdf_max);
+  w.put<float>(layout_.attenuation);
+  const int ns = layout_.spin_bins * layout_.spin_bins, nh = layout_.sdf_bins * layout_.dist_bins;
+  w.out.reserve(w.out.size() + static_cast<size_t>(n_) * static_cast<size_t>(ns + nh) / 2);
+  for (int i = 0; i < n_; ++i) {
+    encode_hist(row(i), ns, w);
+    encode_hist(row(i) + spin_padded_, nh, w);
+  }
+  w.put<std::uint64_t>(fnv1a(w.out.data(), w.out.size()));
+  return std::move(w.out);
+}
+
+LocalSignatures LocalSignatures::from_bytes(const std::uint8_t* data, std::size_t size) {
+  if (data == nullptr && size > 0) throw InputError("local signature blob: null data");
+  if (size < 4 + 4 + 4 + 8 + 16 + 8) throw InputError("local signature blob: too short (" + std::to_string(size) + " bytes)");
+  if (std::memcmp(data, kMagic, 4) != 0) throw InputError("local signature blob: bad magic (not a local signature blob)");
+  std::uint64_t stored;
+  std::memcpy(&stored, data + size - 8, 8);
+  if (fnv1a(data, size - 8) != stored) throw InputError("local signature blob: checksum mismatch (corrupted)");
+  Reader r{data, size - 8, 4};
+  const auto version = r.get<std::uint32_t>("version");
+  if (version != kVersion) throw InputError("local signature blob: unsupported version " + std::to_string(version));
+  const auto n = r.get<std::uint32_t>("count");
+  Layout L;
+  L.spin_bins = r.get<std::uint16_t>("spin bins");
+  L.sdf_bins = r.get<std::uint16_t>("sdf bins");
+  L.dist_bins = r.get<std::uint16_t>("distance bins");
+  const auto bits = r.get<std::uint16_t>("bits");
+  L.spin_extent = r.get<float>("spin extent");
+  L.radius = r.get<float>("radius");
+  L.sdf_max = r.get<float>("sdf max");
+  L.attenuation = r.get<float>("attenuation");
+  if (bits != 8) throw InputError("local signature blob: unsupported bit depth " + std::to_string(bits));
+  if (n > 10'000'000) throw InputError("local signature blob: implausible sample count " + std::to_string(n));
+  LocalSignatures out(L, 0);  // validates the layout
+  const int ns = L.spin_bins * L.spin_bins, nh = L.sdf_bins * L.dist_bins;
+  // Every sample needs at least its two scales and bitmaps.
+  const size_t min_per = 8 + static_cast<size_t>((ns + 7) / 8 + (nh + 7) / 8);
+  if (static_cast<size_t>(n) * min_per > r.n - r.pos) throw InputError("local signature blob: truncated (too short for its sample count)");
+  out = LocalSignatures(L, static_cast<int>(n));
+  std::vector<float> spin(static_cast<size_t>(ns)), hist(static_cast<size_t>(nh));
+  for (int i = 0; i < static_cast<int>(n); ++i) {
+    decode_hist(r, ns, spin.data(), "spin image");
+    decode_hist(r, nh, hist.data(), "SDF-distance histogram");
+    out.set(i, spin.data(), hist.data());
+  }
+  if (r.pos != r.n) throw InputError("local signature blob: " + std::to_string(r.n - r.pos) + " unexpected trailing bytes");
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+SignaturePairSimilarity signature_similarity(const LocalSignatures& a, int i, const LocalSignatures& b, int j) {
+  const PartSums s = kSimKernel(a.row(i), b.row(j), a.weights(), a.spin_padded(), a.stride());
+  constexpr float Q = LocalSignatures::kQuant;
+  SignaturePairSimilarity r;
+  r.spin = (static_cast<float>(s.spin) + Q * static_cast<float>(a.spin_weight_top())) / (Q * static_cast<float>(a.spin_weight_total()));
+  r.hist = (static_cast<float>(s.hist) + Q * static_cast<float>(a.hist_weight_top())) / (Q * static_cast<float>(a.hist_weight_total()));
+  return r;
+}
+
+float pyramid_match_2d(const float* a, const float* b, int rows, int cols, float attenuation) {
+  if (!is_pow2(rows) || !is_pow2(cols)) throw InputError("pyramid_match_2d: sizes must be powers of two");
+  std::vector<double> la(a, a + rows * cols), lb(b, b + rows * cols);
+  double num = 0, den = 0, w = 1;
+  while (true) {
+    double ma = 0, mb = 0, mn = 0;
+    for (size_t k = 0; k < la.size(); ++k) {
+      ma += la[k];
+      mb += lb[k];
+      mn += std::min(la[k], lb[k]);
+    }
+    const double m = std::max(ma, mb);
+    if (!(m > 0)) throw InputError("pyramid_match_2d: a histogram has zero mass");
+    num += w * mn / m;
+    den += w;
+    if (rows * cols == 1) break;
+    const int r2 = std::max(1, rows / 2), c2 = std::max(1, cols / 2);
+    std::vector<double> na(static_cast<size_t>(r2 * c2)), nb(static_cast<size_t>(r2 * c2));
+    const int fr = rows / r2, fc = cols / c2;
+    for (int r = 0; r < r2; ++r)
+      for (int c = 0; c < c2; ++c) {
+        double sa = 0, sb = 0;
+        for (int x = 0; x < fr; ++x)
+          for (int y = 0; y < fc; ++y) {
+            sa += la[static_cast<size_t>((r * fr + x) * cols + c * fc + y)];
+            sb += lb[static_cast<size_t>((r * fr + x) * cols + c * fc + y)];
+          }
+        na[static_cast<size_t>(r * c2 + c)] = sa;
+        nb[static_cast<size_t>(r * c2 + c)] = sb;
+      }
+    la.swap(na);
+    lb.swap(nb);
+    rows = r2;
+    cols = c2;
+    w *= attenuation;
+  }
+  return static_cast<float>(num / den);
+}
+
+std::vector<std::int8_t> orient_normals(const SampleSet& samples, int threads) {
+  check_samples(samples, false);
+  const OrientationParams op = orientation_params(samples);
+  LocalSignatureOptions o;
+  o.threads = threads;
+  PassOutput out;
+  pair_pass(samples, o, false, true, op, out);
+  return reconcile(out.votes, out.nbrs);
+}
+
+LocalSignatureResult compute_local_signatures(const SampleSet& samples, const LocalSignatureOptions& options) {
+  check_options(options);
+  check_samples(samples, true);
+  const int n = samples.size();
+  LocalSignatures::Layout L{options.spin_bins, options.sdf_bins, options.dist_bins, options.spin_extent,
+                            options.radius, options.sdf_max, options.attenuation};
+  LocalSignatureResult res;
+  res.signatures = LocalSignatures(L, n);
+  res.normal_sign.assign(static_cast<size_t>(n), 1);
+  if (n == 0) return res;
+
+  const bool orient = options.orientation == NormalOrientation::kAuto;
+  const OrientationParams op = orientation_params(samples);
+  PassOutput out;
+  out.sig = &res.signatures;
+  pair_pass(samples, options, true, orient, op, out);
+  if (orient) {
+    res.normal_sign = reconcile(out.votes, out.nbrs);
+    for (int i = 0; i < n; ++i)
+      if (res.normal_sign[static_cast<size_t>(i)] < 0) res.signatures.flip_spin(i);
+  }
+  return res;
+}
+
+}  // namespace inspire

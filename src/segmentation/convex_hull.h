@@ -1,0 +1,33 @@
+// 3-D convex hulls of point subsets (Qhull behind a plain interface), for the convexity tests of
+// the segmentation merge step.
+#pragma once
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "core/mesh.h"
+
+namespace inspire {
+
+struct ConvexHull {
+  bool valid = false;            // false when the points span less than 3 dimensions or Qhull failed
+  double volume = 0;             // enclosed volume (0 when not valid)
+  double area = 0;               // surface area of the hull (0 when not valid)
+  std::vector<int> vertices;     // indices (into the caller's point list) of the hull's vertices
+  // Facet planes (nx, ny, nz, d) with outward unit normal: n.x + d <= 0 inside the hull.
+  std::vector<Eigen::Vector4d> planes;
+
+  // Distance from x to the hull's boundary when x is inside (>= 0), negative outside.
+  double depth(const Vec3& x) const;
+  // depth(x) when the surface normal n at x faces the nearest hull facet (n . facet normal > 0),
+  // else 0: the inner side of a thin shell (cup, vase, table top) faces away from the hull and
+  // is not a dent, while a crease between two parts faces the facet bridging it.
+  double facing_depth(const Vec3& x, const Vec3& n) const;
+};
+
+// Hull of the rows `subset` of `points` (N by 3). Indices in the result refer to rows of
+// `points`. Fewer than 4 points, or (near-)coplanar points, give valid = false with the
+// vertex list set to the subset itself. Thread-safe (reentrant Qhull, no shared state).
+ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset);
+
+}  // namespace inspire

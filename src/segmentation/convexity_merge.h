@@ -1,0 +1,67 @@
+// Merging of adjacent sample clusters whose union is about as convex as the clusters themselves
+// (Chaudhuri & Koltun 2010, section 3.1), with the concavity of approximate convex decomposition
+// (Lien and Amato 2007: how deep samples lie inside their convex hull). Greedy agglomeration,
+// the most convex union first.
+//
+// "About as convex" is measured three ways, combined linearly into one merge cost:
+//  - junction concavity: the concavity gained when the samples near the common boundary of A and
+//    B (within junction_radius) are taken together instead of separately; a crease where a limb
+//    meets a body makes it positive, a boundary across a smooth or bent tube keeps it ~0;
+//  - crease share: the share of local sample-graph edges across the boundary that fold concavely
+//    (the minima rule; needs outward normals);
+//  - global concavity: concavity(A u B) - max(concavity(A), concavity(B)) (the paper's test).
+// Measured on 64 library models (4 per class) against the human segmentations, each alone
+// separates same-part from different-part neighbours with AUC 0.87, 0.84 and 0.83; combined 0.90.
+#pragma once
+
+#include <vector>
+
+#include "core/mesh.h"
+#include "segmentation/sample_graph.h"
+
+namespace inspire {
+
+struct ConvexityMergeOptions {
+  float threshold = 3.5f;            // merge while the best pair's cost is below this
+  float junction_weight = 490.0f;    // cost per unit of junction concavity (unit-cube lengths)
+  float crease_weight = 1.15f;       // cost per unit of crease share (0..1)
+  float global_weight = 200.0f;      // cost per unit of global concavity gain (unit-cube lengths)
+  float sdf_weight = 1.2f;           // cost per unit of |log(mean SDF of A / mean SDF of B)|
+  float junction_radius = 0.08f;     // neighbourhood of the common boundary (unit cube)
+  float crease_bend = 0.1f;          // an edge folds concavely when its bend exceeds this
+  bool facing = true;                // count only depths facing the hull (thin shells are not dents)
+  bool use_max = false;              // compare the union with max(parts) (paper) instead of their weighted mean
+  int min_cluster_samples = 8;       // clusters smaller than this first join their best-linked neighbour
+  int min_shared_edges = 2;          // clusters are adjacent when joined by at least this many local edges
+  int max_hull_points = 400;         // point sets are subsampled (evenly, deterministic) for hulls
+};
+
+struct ConvexityMergeResult {
+  std::vector<int> cluster;  // N merged cluster ids, 0..num_clusters-1
+  int num_clusters = 0;
+  int merges = 0;            // convexity merges performed (small-cluster absorptions excluded)
+};
+
+// Concavity of the samples `subset` of P: mean depth inside their convex hull (0 when flat or
+// fewer than 4 points). Subsampled evenly to max_points.
+// With `normals` (N by 3, outward), only depths of samples facing their nearest hull facet count
+// (see ConvexHull::facing_depth).
+double cluster_concavity(const MatX3f& P, const std::vector<int>& subset, int max_points = 400,
+                         const MatX3f* normals = nullptr);
+
+// Joins every cluster with fewer than `min_samples` samples to the adjacent cluster sharing the
+// most graph edges with it (smallest first); clusters with no neighbour stay. Labels are then
+// renumbered 0..L-1; returns L.
+int absorb_small_clusters(const SampleGraph& graph, std::vector<int>& labels, int min_samples);
+
+// The ACD split: clusters are cut into the connected pieces that remain when local-graph edges
+// folding concavely (bend > max_bend) are removed; pieces under min_samples then rejoin their
+// best-linked neighbour. Returns the new labels (0..L-1).
+std::vector<int> split_at_creases(const SampleGraph& local, const std::vector<int>& clusters, float max_bend, int min_samples);
+
+// Precondition: `local` is a short-range graph over samples.P (e.g. 10 mutual neighbours, no
+// SDF) whose edges carry bends (outward samples.N); `clusters` has one id per sample (any ints).
+ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph& local, const std::vector<int>& clusters,
+                                     const ConvexityMergeOptions& options = {});
+
+}  // namespace inspire

@@ -1,0 +1,41 @@
+// Carrying a sample clustering to mesh faces (Chaudhuri & Koltun 2010, section 3.1): each face
+// takes the most frequent label of the samples around its centroid, then a regularization pass
+// (a graph cut over the dual graph, cheap along creases; Shapira et al. 2008) smooths segment
+// boundaries, and small slivers join their neighbours.
+#pragma once
+
+#include <vector>
+
+#include "core/mesh.h"
+#include "segmentation/face_graph.h"
+
+namespace inspire {
+
+struct FaceTransferOptions {
+  int neighbours = 8;            // nearest samples of a face centroid that vote
+  float own_sample_weight = 2;   // vote weight of a sample lying on the face itself (others: 1)
+  bool regularize = true;        // run the boundary-smoothing graph cut
+  float smoothness = 1.0f;       // weight of the boundary term against the vote term
+  float crease_sigma = 0.6f;     // dihedral angle (radians) over which a boundary gets cheap
+  float vote_floor = 0.05f;      // pseudo-count per label in the data term
+  float min_region_area = 0.004f;  // label regions below this share of the total area join a neighbour
+};
+
+struct FaceTransferResult {
+  std::vector<int> face_label;  // F labels in [0, num_labels) (labels of samples, kept as given)
+  int unreached_faces = 0;      // faces on pieces no sample lies on (labelled from nearby samples)
+  int slivers_removed = 0;      // small regions relabelled
+};
+
+// Precondition: `graph` built from `mesh`; samples in the mesh's coordinates, one label per sample
+// in [0, num_labels). An empty sample set gives every face label 0.
+FaceTransferResult transfer_labels_to_faces(const Mesh& mesh, const FaceGraph& graph, const SampleSet& samples,
+                                            const std::vector<int>& sample_labels, int num_labels,
+                                            const FaceTransferOptions& options = {});
+
+// The sliver pass alone: label regions (connected over the dual graph) below `min_area` (absolute)
+// take the label they share the longest boundary with; isolated regions keep theirs. Returns the
+// number of regions relabelled.
+int remove_slivers(const FaceGraph& graph, std::vector<int>& labels, float min_area);
+
+}  // namespace inspire
