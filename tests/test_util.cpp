@@ -88,9 +88,20 @@ std::optional<std::filesystem::path> lpsb_dir() {
   if (fs::exists(dir / "Airplane")) return dir;
   const fs::path tar = fs::path(INSPIRE_SOURCE_DIR) / ".." / "shared" / "data" / "lpsb-dev.tar.zst";
   if (!fs::exists(tar)) return std::nullopt;
-  fs::create_directories(out);
-  const std::string cmd = "tar --zstd -xf '" + tar.string() + "' -C '" + out.string() + "'";
-  if (std::system(cmd.c_str()) != 0 || !fs::exists(dir / "Airplane")) return std::nullopt;
+  // Test processes run in parallel: unpack into a private folder, then rename it into place in
+  // one step, so no process ever sees a half-unpacked library.
+  const fs::path staging = out / ("unpack_" + std::to_string(::getpid()));
+  fs::remove_all(staging);
+  fs::create_directories(staging);
+  const std::string cmd = "tar --zstd -xf '" + tar.string() + "' -C '" + staging.string() + "'";
+  if (std::system(cmd.c_str()) != 0 || !fs::exists(staging / "lpsb" / "Airplane")) {
+    fs::remove_all(staging);
+    return std::nullopt;
+  }
+  std::error_code ec;
+  fs::rename(staging / "lpsb", dir, ec);  // fails harmlessly when another process won the race
+  fs::remove_all(staging);
+  if (!fs::exists(dir / "Airplane")) return std::nullopt;
   return dir;
 }
 

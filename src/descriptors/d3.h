@@ -1,7 +1,7 @@
 // D3 global shape signature: "descriptor-descriptor-distance" histogram of sample pairs.
 //
-// Paper: Chaudhuri & Koltun 2010, section 2. Over all sample pairs i < j, the triple
-// (SDF_i, SDF_j, |p_i - p_j|) is binned into a 32 x 32 x 32 histogram, symmetric in the two
+// Paper: Chaudhuri & Koltun 2010, section 2 (d3_paper_options()). Over all sample pairs i < j,
+// the triple (SDF_i, SDF_j, |p_i - p_j|) is binned into a 32 x 32 x 32 histogram, symmetric in the two
 // SDF axes (both orders are counted). Every value is "bled" as a Gaussian per axis whose sigma
 // is chosen so that, centred on a bin centre, it keeps half its mass in its own bin
 // (sigma = 0.7413 bins), spread over the bins within +-2 of its own and renormalized there.
@@ -14,7 +14,32 @@
 // splat is applied afterwards to the grid, separably per axis. With the default 4 sub-bins the
 // placement error (<= 1/8 bin, uniform) widens the effective sigma from 0.7413 to 0.745 bins.
 // Integer counting makes the result bit-identical whatever the thread count or scheduling.
-// 3000 samples (4.5M pairs): about 6 ms on one core of the 2-core dev machine.
+// 3000 samples (4.5M pairs): about 4 ms for the paper's D3, 16 ms for the default three
+// channels (including the O(N^2) centrality pass) on one core of the 2-core dev machine.
+//
+// Channels (a deviation from the paper, measured below): the signature holds several D3
+// histograms side by side (HistogramPyramid::channels), each binning another per-sample value
+// on its two descriptor axes, all with the same pair distances. They are compared in one
+// histogram intersection per level, so the similarity is the weighted mean of the channels'
+// pyramid matches. The defaults are three channels of equal weight: the paper's SDF (divided by
+// the shape diameter) with pairs weighted by inverse thickness, the SDF log-normalized over the
+// shape's own range (Shapira et al. 2008), and the sample's centrality (mean distance to the
+// other samples). d3_paper_options() gives the paper's single channel.
+//
+// Leave-one-out retrieval on the 304 LPSB models (3000 samples, shape_diameter defaults,
+// pyramid match defaults), NN / first tier, 32 bins and own_bin_mass 0.5 unless said:
+//   paper (d3_paper_options): 0.832 / 0.462; with kMaxPairwise distances 0.845 / 0.471
+//   single channels, kMaxPairwise: kSdf with pair_weight_exponent -1 0.872 / 0.504,
+//     kSdfLogRange 0.868 / 0.514, kCentrality 0.776 / 0.405
+//   kSdf(-1) + kSdfLogRange 0.911 / 0.589; kSdf(0) + kSdfLogRange + kCentrality 0.914 / 0.598
+//   the default three channels: 0.931 / 0.626 at 32 bins (compare 3-14 us: 116 KB per
+//     signature), 0.918 / 0.620 at the default 16 bins with own_bin_mass 0.8 (compare ~1 us,
+//     7.5 KB blobs; the paper's 32^3 D3: ~1-2 us, 5 KB)
+//   D2 baseline on the same samples: 0.628 / 0.328 (kMaxPairwise: 0.661 / 0.329).
+// What did not help (paper channel unless said): 6000 samples (+0.01 NN, +0.00 FT, also for
+// the default channels), SDF bilateral smoothing over 10-20 neighbours, sqrt / power
+// transforms of the bin masses, other histogram distances (L2, chi2, Hellinger, JS: FT
+// 0.47-0.48), cumulative histograms, geodesic (sample-graph) pair distances (0.826 / 0.470).
 #pragma once
 
 #include <cstdint>
@@ -37,13 +62,59 @@ enum class DistanceNormalization {
   kFixed,                // D3Options::fixed_max_distance / D2Options::fixed_max_distance
 };
 
+// The per-sample value a D3 channel bins on its two descriptor axes (both in [0, 1]).
+enum class D3Descriptor {
+  kSdf,          // samples.sdf as given: the SDF divided by the shape's diameter (paper)
+  kSdfLogRange,  // Shapira et al. 2008 log normalization over this shape's robust SDF range:
+                 // t = (sdf - lo) / (hi - lo) clamped to [0, 1], lo / hi the
+                 // D3Options::log_range_percentile low / high percentiles of the shape's sdf,
+                 // then log(alpha t + 1) / log(alpha + 1), alpha = D3Options::log_alpha.
+                 // Relative thickness: fills the whole axis for every shape
+  kCentrality,   // D3Options::centrality_scale * (mean distance from the sample to the other
+                 // samples) / (that mean averaged over the shape), clamped to 1: scale invariant
+};
+
+struct D3Channel {
+  D3Descriptor descriptor = D3Descriptor::kSdf;  // value on the two descriptor axes
+  float weight = 1.0f;                // share of the signature's mass (normalized over the
+                                      // channels), > 0
+  float pair_weight_exponent = 0.0f;  // a pair counts (max(x_i, f) * max(x_j, f))^e, x = the
+                                      // channel's value at its counting sub-bin centre, f =
+                                      // D3Options::pair_weight_floor; 0 plain counts (paper);
+                                      // -1 inverse thickness for kSdf: a part then weighs by
+                                      // its length rather than its area. In [-4, 4]
+};
+
+// The default channels: {kSdf, 1, -1}, {kSdfLogRange, 1, 0}, {kCentrality, 1, 0}.
+std::vector<D3Channel> default_d3_channels();
+
 struct D3Options {
-  int bins = 32;                      // bins per axis (paper: 32), power of two in [2, 128]
-  float own_bin_mass = 0.5f;          // Gaussian bleeding: share of a value's mass kept in its own
-                                      // bin when centred there (paper: 0.5 -> sigma 0.7413 bins)
+  int bins = 16;                      // bins per axis, power of two in [2, 128]. Paper: 32; 16
+                                      // keeps the 3-channel signature as small as the paper's
+                                      // (compare ~1 us); LPSB NN / FT of the default channels
+                                      // 0.931 / 0.626 at 32 -> 0.918 / 0.620 at 16
+  std::vector<D3Channel> channels = default_d3_channels();
+                                      // 1 to 8 histograms in the signature (paper: one, kSdf,
+                                      // plain counts). LPSB leave-one-out NN / FT, kMaxPairwise,
+                                      // 32 bins: paper channel 0.845 / 0.471 -> default channels
+                                      // 0.931 / 0.626
+  float pair_weight_floor = 1.0f / 32;  // f of D3Channel::pair_weight_exponent, in (0, 1]
+  float log_alpha = 4.0f;             // kSdfLogRange: Shapira's alpha (> 0)
+  float log_range_percentile = 0.02f; // kSdfLogRange: lo / hi are the p and 1-p percentiles of
+                                      // the shape's sdf (0: min / max as in Shapira), [0, 0.5)
+  float centrality_scale = 0.5f;      // kCentrality: a sample at the shape's mean centrality sits
+                                      // at this value (> 0)
+  float own_bin_mass = 0.8f;          // Gaussian bleeding: share of a value's mass kept in its own
+                                      // bin when centred there (paper: 0.5 -> sigma 0.7413 bins;
+                                      // 0.8 -> sigma 0.39 bins, about the paper's absolute
+                                      // width at half the bins). LPSB NN / FT at 16 bins,
+                                      // default channels: 0.5 0.918 / 0.608 -> 0.8 0.918 / 0.620
   float sigma_bins = 0.0f;            // > 0 overrides own_bin_mass with an explicit sigma (bins)
   int splat_radius = 2;               // bleed into bins within this many of the own bin, [0, 4]
-  DistanceNormalization distance_normalization = DistanceNormalization::kUnitCubeDiagonal;
+  DistanceNormalization distance_normalization = DistanceNormalization::kMaxPairwise;
+                                      // paper: kUnitCubeDiagonal (shapes in the unit cube);
+                                      // kMaxPairwise is scale invariant: LPSB NN / FT of the
+                                      // paper's channel 0.832 / 0.462 -> 0.845 / 0.471
   float fixed_max_distance = 1.7320508f;  // divisor for DistanceNormalization::kFixed
   int sdf_subbins = 4;                // sub-bins per SDF bin of the counting grid, [1, 16]
   int distance_subbins = 4;           // sub-bins per distance bin of the counting grid, [1, 64]
@@ -56,18 +127,30 @@ struct D3Options {
   bool parallel = true;               // use TBB over the pair loop
 };
 
+// The paper's D3: 32 bins, own_bin_mass 0.5, one kSdf channel with plain counts, distances
+// divided by the unit-cube diagonal; every other field at its default.
+D3Options d3_paper_options();
+
 struct D3Result {
-  HistogramPyramid pyramid;    // kSymmetricCube, base_bins = bins, every level of mass 1
+  HistogramPyramid pyramid;    // kSymmetricCube, base_bins = bins, channels = options.channels
+                               // in order, every level of mass 1 (channel c holds weight_c /
+                               // sum of weights of it)
   float max_distance = 0;      // the divisor actually used for distances (unit-cube units)
-  std::int64_t pairs = 0;      // number of sample pairs counted
+  std::int64_t pairs = 0;      // sample pairs counted per channel (with max_pairs: the first
+                               // channel's count)
 };
 
 // Computes the D3 pyramid of `samples`.
 // Inputs: samples.P (N by 3, unit-cube coordinates), samples.sdf (N values in [0, 1]; values
-// slightly outside are clamped). Throws InputError when N < 2, sdf is missing or of the wrong
-// length, a position or SDF value is not finite, an option is out of range, or (all pairs) N
-// exceeds 90,000 (use max_pairs).
+// slightly outside are clamped; not changed). Throws InputError when N < 2, sdf is missing or
+// of the wrong length, a position or SDF value is not finite, an option is out of range, or
+// (all pairs) N exceeds 90,000 (use max_pairs).
 D3Result compute_d3(const SampleSet& samples, const D3Options& options = {});
+
+// The values channel `descriptor` bins for `samples` (N values in [0, 1]), as compute_d3 uses
+// them. Same preconditions and errors as compute_d3.
+std::vector<float> d3_descriptor_values(const SampleSet& samples, D3Descriptor descriptor,
+                                        const D3Options& options = {});
 
 // One-shot convenience: compute_d3 then Signature::quantize.
 Signature d3_signature(const SampleSet& samples, const D3Options& options = {},

@@ -32,6 +32,14 @@ int dims_of(HistogramLayout layout) { return layout == HistogramLayout::kSymmetr
 
 int max_base_bins(HistogramLayout layout) { return layout == HistogramLayout::kSymmetricCube ? 256 : 4096; }
 
+constexpr int kMaxChannels = 64;
+
+void check_channels(int channels, const char* what) {
+  if (channels < 1 || channels > kMaxChannels)
+    throw InputError(std::string(what) + ": channel count " + std::to_string(channels) + " is not in [1, " +
+                     std::to_string(kMaxChannels) + "]");
+}
+
 void check_layout(HistogramLayout layout, int base_bins, const char* what) {
   if (layout != HistogramLayout::kLine && layout != HistogramLayout::kSymmetricCube)
     throw InputError(std::string(what) + ": unknown histogram layout");
@@ -43,8 +51,8 @@ void check_layout(HistogramLayout layout, int base_bins, const char* what) {
 std::size_t round_up(std::size_t n, std::size_t m) { return (n + m - 1) / m * m; }
 
 // Rows of a level for the blob's row bitmap: cube rows are the folded (a, b) rows of `res`
-// bins; a line is cut in rows of up to 16 bins.
-void level_rows(HistogramLayout layout, int res, std::size_t& rows, std::size_t& row_len) {
+// bins; a line is cut in rows of up to 16 bins. `channels` histograms: their rows in order.
+void level_rows(HistogramLayout layout, int res, int channels, std::size_t& rows, std::size_t& row_len) {
   if (layout == HistogramLayout::kSymmetricCube) {
     rows = static_cast<std::size_t>(res) * static_cast<std::size_t>(res + 1) / 2;
     row_len = static_cast<std::size_t>(res);
@@ -52,6 +60,7 @@ void level_rows(HistogramLayout layout, int res, std::size_t& rows, std::size_t&
     row_len = static_cast<std::size_t>(std::min(res, 16));
     rows = static_cast<std::size_t>(res) / row_len;
   }
+  rows *= static_cast<std::size_t>(channels);
 }
 
 // ---- Sum of bin-wise minima of two uint16 arrays (n a multiple of kPad) -----------------------
@@ -209,7 +218,7 @@ const RowsMinSumFn g_rows_minsum = resolve_rows_minsum();
 
 // ---- Blob helpers ----------------------------------------------------------------------------
 
-constexpr std::uint8_t kBlobVersion = 1;
+constexpr std::uint8_t kBlobVersion = 2;  // 2: channel count after the level count (1: none)
 
 std::uint32_t fnv1a(const std::uint8_t* p, std::size_t n) {
   std::uint32_t h = 2166136261u;
@@ -270,11 +279,13 @@ int symmetric_row_index(int a, int b, int res) {
   return a * res - a * (a - 1) / 2 + (b - a);
 }
 
-HistogramPyramid make_pyramid(HistogramLayout layout, int base_bins, std::vector<float> level0) {
+HistogramPyramid make_pyramid(HistogramLayout layout, int base_bins, std::vector<float> level0, int channels) {
   check_layout(layout, base_bins, "histogram pyramid");
-  if (level0.size() != histogram_level_size(layout, base_bins))
+  check_channels(channels, "histogram pyramid");
+  const std::size_t C = static_cast<std::size_t>(channels);
+  if (level0.size() != C * histogram_level_size(layout, base_bins))
     throw InputError("histogram pyramid: level 0 has " + std::to_string(level0.size()) + " values, expected " +
-                     std::to_string(histogram_level_size(layout, base_bins)));
+                     std::to_string(C * histogram_level_size(layout, base_bins)));
   double total = 0;
   for (float v : level0) {
     if (!std::isfinite(v) || v < 0) throw InputError("histogram pyramid: negative or non-finite bin value");
@@ -287,23 +298,28 @@ HistogramPyramid make_pyramid(HistogramLayout layout, int base_bins, std::vector
   HistogramPyramid p;
   p.layout = layout;
   p.base_bins = base_bins;
+  p.channels = channels;
   const int levels = log2_int(base_bins) + 1;
   p.levels.reserve(static_cast<std::size_t>(levels));
   p.levels.push_back(std::move(level0));
   for (int l = 1; l < levels; ++l) {
     const int fr = base_bins >> (l - 1), cr = fr / 2;
-    const std::vector<float>& f = p.levels.back();
-    std::vector<float> c(histogram_level_size(layout, cr), 0.0f);
-    if (layout == HistogramLayout::kLine) {
-      for (int k = 0; k < cr; ++k) c[static_cast<std::size_t>(k)] = f[2 * static_cast<std::size_t>(k)] + f[2 * static_cast<std::size_t>(k) + 1];
-    } else {
-      // Folded rows coarsen exactly: fine row (a <= b) lands in coarse row (a/2 <= b/2).
-      for (int a = 0; a < fr; ++a)
-        for (int b = a; b < fr; ++b) {
-          const float* fin = f.data() + static_cast<std::size_t>(symmetric_row_index(a, b, fr)) * static_cast<std::size_t>(fr);
-          float* co = c.data() + static_cast<std::size_t>(symmetric_row_index(a / 2, b / 2, cr)) * static_cast<std::size_t>(cr);
-          for (int d = 0; d < cr; ++d) co[d] += fin[2 * d] + fin[2 * d + 1];
-        }
+    const std::size_t fsize = histogram_level_size(layout, fr), csize = histogram_level_size(layout, cr);
+    std::vector<float> c(C * csize, 0.0f);
+    for (std::size_t ch = 0; ch < C; ++ch) {
+      const float* f = p.levels.back().data() + ch * fsize;
+      float* cc = c.data() + ch * csize;
+      if (layout == HistogramLayout::kLine) {
+        for (int k = 0; k < cr; ++k) cc[k] = f[2 * static_cast<std::size_t>(k)] + f[2 * static_cast<std::size_t>(k) + 1];
+      } else {
+        // Folded rows coarsen exactly: fine row (a <= b) lands in coarse row (a/2 <= b/2).
+        for (int a = 0; a < fr; ++a)
+          for (int b = a; b < fr; ++b) {
+            const float* fin = f + static_cast<std::size_t>(symmetric_row_index(a, b, fr)) * static_cast<std::size_t>(fr);
+            float* co = cc + static_cast<std::size_t>(symmetric_row_index(a / 2, b / 2, cr)) * static_cast<std::size_t>(cr);
+            for (int d = 0; d < cr; ++d) co[d] += fin[2 * d] + fin[2 * d + 1];
+          }
+      }
     }
     p.levels.push_back(std::move(c));
   }
@@ -354,8 +370,9 @@ float histogram_intersection(const std::vector<float>& a, const std::vector<floa
 }
 
 float pyramid_similarity(const HistogramPyramid& a, const HistogramPyramid& b, const PyramidMatchOptions& options) {
-  if (a.layout != b.layout || a.base_bins != b.base_bins || a.levels.size() != b.levels.size() || a.empty())
-    throw InputError("pyramid similarity: pyramids of different layouts or resolutions (or empty)");
+  if (a.layout != b.layout || a.base_bins != b.base_bins || a.channels != b.channels ||
+      a.levels.size() != b.levels.size() || a.empty())
+    throw InputError("pyramid similarity: pyramids of different layouts, resolutions or channel counts (or empty)");
   const std::vector<float> w = pyramid_level_weights(a.num_levels(), options);
   double s = 0, ws = 0;
   for (std::size_t l = 0; l < w.size(); ++l) {
@@ -367,16 +384,17 @@ float pyramid_similarity(const HistogramPyramid& a, const HistogramPyramid& b, c
 
 // ---- Signature ---------------------------------------------------------------------------------
 
-void Signature::init_layout(HistogramLayout layout, int base_bins, int levels) {
+void Signature::init_layout(HistogramLayout layout, int base_bins, int levels, int channels) {
   layout_ = layout;
   base_bins_ = base_bins;
   levels_ = levels;
+  channels_ = channels;
   offset_.assign(static_cast<std::size_t>(levels), 0);
   size_.assign(static_cast<std::size_t>(levels), 0);
   std::size_t off = 0;
   for (int l = 0; l < levels; ++l) {
     offset_[static_cast<std::size_t>(l)] = off;
-    size_[static_cast<std::size_t>(l)] = histogram_level_size(layout, base_bins >> l);
+    size_[static_cast<std::size_t>(l)] = static_cast<std::size_t>(channels) * histogram_level_size(layout, base_bins >> l);
     off += round_up(size_[static_cast<std::size_t>(l)], kPad);
   }
   data_.assign(off, 0);
@@ -396,19 +414,21 @@ void Signature::compute_totals() {
 std::size_t Signature::level_padded_size(int l) const { return round_up(level_size(l), kPad); }
 
 bool Signature::compatible(const Signature& o) const {
-  return layout_ == o.layout_ && base_bins_ == o.base_bins_ && levels_ == o.levels_ && scale_ == o.scale_;
+  return layout_ == o.layout_ && base_bins_ == o.base_bins_ && levels_ == o.levels_ && channels_ == o.channels_ &&
+         scale_ == o.scale_;
 }
 
 Signature Signature::quantize(const HistogramPyramid& pyramid, const QuantizeOptions& options) {
   if (pyramid.empty()) throw InputError("signature: empty histogram pyramid");
   check_layout(pyramid.layout, pyramid.base_bins, "signature");
+  check_channels(pyramid.channels, "signature");
   const int levels = log2_int(pyramid.base_bins) + 1;
   if (pyramid.num_levels() != levels) throw InputError("signature: pyramid has the wrong number of levels");
   float cap0 = options.base_cap;
   if (!(cap0 > 0)) cap0 = pyramid.layout == HistogramLayout::kSymmetricCube ? 0.125f : 0.25f;
   if (!std::isfinite(cap0)) throw InputError("signature: quantization cap must be finite");
   Signature s;
-  s.init_layout(pyramid.layout, pyramid.base_bins, levels);
+  s.init_layout(pyramid.layout, pyramid.base_bins, levels, pyramid.channels);
   for (int l = 0; l < levels; ++l) {
     const std::vector<float>& src = pyramid.levels[static_cast<std::size_t>(l)];
     if (src.size() != s.level_size(l)) throw InputError("signature: pyramid level of the wrong size");
@@ -428,6 +448,7 @@ HistogramPyramid Signature::dequantize() const {
   HistogramPyramid p;
   p.layout = layout_;
   p.base_bins = base_bins_;
+  p.channels = channels_;
   for (int l = 0; l < levels_; ++l) {
     std::vector<float> v(level_size(l));
     const std::uint16_t* src = data_.data() + level_offset(l);
@@ -441,7 +462,7 @@ HistogramPyramid Signature::dequantize() const {
 std::vector<std::uint8_t> Signature::to_bytes() const {
   if (empty()) throw InputError("signature: cannot serialize an empty signature");
   std::vector<std::uint8_t> out = {'I', 'S', 'G', kBlobVersion, static_cast<std::uint8_t>(layout_),
-                                   static_cast<std::uint8_t>(levels_)};
+                                   static_cast<std::uint8_t>(levels_), static_cast<std::uint8_t>(channels_)};
   put_u16(out, static_cast<std::uint16_t>(base_bins_));
   for (int l = 0; l < levels_; ++l) {
     std::uint32_t bits;
@@ -450,7 +471,7 @@ std::vector<std::uint8_t> Signature::to_bytes() const {
   }
   for (int l = 0; l < levels_; ++l) {
     std::size_t rows, row_len;
-    level_rows(layout_, base_bins_ >> l, rows, row_len);
+    level_rows(layout_, base_bins_ >> l, channels_, rows, row_len);
     const std::uint16_t* src = data_.data() + level_offset(l);
     const std::size_t bitmap_at = out.size();
     out.resize(out.size() + (rows + 7) / 8, 0);
@@ -468,8 +489,9 @@ std::vector<std::uint8_t> Signature::to_bytes() const {
 Signature Signature::from_bytes(const std::uint8_t* data, std::size_t size) {
   if (data == nullptr || size < 12) throw InputError("signature blob: too short (" + std::to_string(size) + " bytes)");
   if (data[0] != 'I' || data[1] != 'S' || data[2] != 'G') throw InputError("signature blob: bad magic, not a signature");
-  if (data[3] != kBlobVersion)
-    throw InputError("signature blob: unsupported version " + std::to_string(data[3]) + " (expected " +
+  const std::uint8_t version = data[3];
+  if (version != kBlobVersion && version != 1)
+    throw InputError("signature blob: unsupported version " + std::to_string(version) + " (expected 1 or " +
                      std::to_string(kBlobVersion) + ")");
   std::uint32_t stored_sum = 0;
   for (int k = 0; k < 4; ++k) stored_sum |= static_cast<std::uint32_t>(data[size - 4 + static_cast<std::size_t>(k)]) << (8 * k);
@@ -482,12 +504,14 @@ Signature Signature::from_bytes(const std::uint8_t* data, std::size_t size) {
     throw InputError("signature blob: unknown layout " + std::to_string(layout_byte));
   const HistogramLayout layout = static_cast<HistogramLayout>(layout_byte);
   const int levels = in.u8();
+  const int channels = version >= 2 ? in.u8() : 1;
   const int base = in.u16();
   check_layout(layout, base, "signature blob");
+  check_channels(channels, "signature blob");
   if (levels != log2_int(base) + 1)
     throw InputError("signature blob: " + std::to_string(levels) + " levels for base resolution " + std::to_string(base));
   Signature s;
-  s.init_layout(layout, base, levels);
+  s.init_layout(layout, base, levels, channels);
   for (int l = 0; l < levels; ++l) {
     const std::uint32_t bits = in.u32();
     float f;
@@ -497,7 +521,7 @@ Signature Signature::from_bytes(const std::uint8_t* data, std::size_t size) {
   }
   for (int l = 0; l < levels; ++l) {
     std::size_t rows, row_len;
-    level_rows(layout, base >> l, rows, row_len);
+    level_rows(layout, base >> l, channels, rows, row_len);
     const std::size_t nbytes = (rows + 7) / 8;
     in.need(nbytes);
     const std::uint8_t* bitmap = data + in.pos;
@@ -608,10 +632,12 @@ struct SignatureIndex::Impl {
     for (int l = 0; l < s.num_levels(); ++l) {
       Level& L = plan[static_cast<std::size_t>(l)];
       const int res = s.base_bins() >> l;
-      if (s.layout() == HistogramLayout::kSymmetricCube && res >= 16 && res % 16 == 0) {
-        L.sparse = true;
+      const std::size_t rows = static_cast<std::size_t>(s.channels()) * static_cast<std::size_t>(res) *
+                               static_cast<std::size_t>(res + 1) / 2;
+      if (s.layout() == HistogramLayout::kSymmetricCube && res >= 16 && res % 16 == 0 && rows <= 65536) {
+        L.sparse = true;  // row ids are uint16
         L.n = static_cast<std::size_t>(res);
-        L.rows = static_cast<std::size_t>(res) * static_cast<std::size_t>(res + 1) / 2;
+        L.rows = rows;
       } else {
         L.dense_offset = dense_size;
         L.n = s.level_padded_size(l);

@@ -15,6 +15,12 @@
 //    and the folded rows coarsen exactly like the full cube (see make_pyramid).
 // Level 0 is the finest (res = base_bins); level l has res = base_bins / 2^l; the last level
 // has res 1. Every level sums to 1.
+//
+// Channels: a pyramid may hold several histograms of the same layout and resolution side by
+// side (`channels`, e.g. D3 over several per-sample descriptors). Every level then stores the
+// channels one after the other (channel c at offset c * histogram_level_size(layout, res)),
+// coarsens each channel on its own, and sums to 1 over all channels; the channels' relative
+// masses act as their weights in the intersection (sum of bin-wise minima over all channels).
 #pragma once
 
 #include <cstddef>
@@ -38,18 +44,21 @@ int symmetric_row_index(int a, int b, int res);
 struct HistogramPyramid {
   HistogramLayout layout = HistogramLayout::kLine;
   int base_bins = 0;                        // resolution (per axis) of level 0, a power of two
-  std::vector<std::vector<float>> levels;   // levels[l]: histogram_level_size(layout, base_bins >> l)
-                                            // masses, each level summing to 1
+  int channels = 1;                         // histograms per level, stored one after the other
+  std::vector<std::vector<float>> levels;   // levels[l]: channels * histogram_level_size(layout,
+                                            // base_bins >> l) masses, each level summing to 1
   int num_levels() const { return static_cast<int>(levels.size()); }
   bool empty() const { return levels.empty(); }
 };
 
-// Builds the whole pyramid from level 0 (stored layout, non-negative, any positive total):
-// normalizes level 0 to mass 1, then each coarser level sums 2 (kLine) or 2x2x2 (cube) blocks
-// of the previous one, down to resolution 1. Throws InputError when base_bins is not a power
-// of two in [1, 4096] (cube: [1, 256]), the size does not match, a value is negative or not
-// finite, or the total mass is zero.
-HistogramPyramid make_pyramid(HistogramLayout layout, int base_bins, std::vector<float> level0);
+// Builds the whole pyramid from level 0 (stored layout, `channels` histograms one after the
+// other, non-negative, any positive total): normalizes level 0 to mass 1 over all channels
+// (their relative masses are kept), then each coarser level sums 2 (kLine) or 2x2x2 (cube)
+// blocks of the previous one within each channel, down to resolution 1. Throws InputError when
+// base_bins is not a power of two in [1, 4096] (cube: [1, 256]), channels is not in [1, 64],
+// the size does not match, a value is negative or not finite, or the total mass is zero.
+HistogramPyramid make_pyramid(HistogramLayout layout, int base_bins, std::vector<float> level0,
+                              int channels = 1);
 
 // Pyramid match: how levels are combined.
 struct PyramidMatchOptions {
@@ -74,7 +83,8 @@ std::vector<float> pyramid_level_weights(int levels, const PyramidMatchOptions& 
 float histogram_intersection(const std::vector<float>& a, const std::vector<float>& b);
 
 // Similarity of two float pyramids: sum_l w_l * intersection_l / sum_l w_l, in [0, 1],
-// 1 for identical pyramids, symmetric. Throws InputError when layouts or sizes differ.
+// 1 for identical pyramids, symmetric. Throws InputError when layouts, sizes or channel
+// counts differ.
 float pyramid_similarity(const HistogramPyramid& a, const HistogramPyramid& b,
                          const PyramidMatchOptions& options = {});
 
@@ -89,7 +99,8 @@ struct QuantizeOptions {
                           // signatures are plain integer minima (a per-signature scale would
                           // not allow that). With the default, a D3 bin is resolved to
                           // 1.9e-6 of the mass; the largest level-0 D3 bin over the 304 LPSB
-                          // shapes (3000 samples, real SDF) holds 0.056, under the 0.125 cap.
+                          // shapes (3000 samples, real SDF) holds 0.056 for the paper's D3 and
+                          // 0.046 for the default 3-channel 16^3 D3, under the 0.125 cap.
 };
 
 // A quantized histogram pyramid: every level is uint16 counts of mass at a fixed per-level
@@ -105,12 +116,15 @@ class Signature {
   // Back to floats (each level normalized to mass 1 again).
   HistogramPyramid dequantize() const;
 
-  // Compact bytes for the library store (little-endian): magic "ISG", version, layout, levels,
-  // base_bins, per-level scales, then per level a bitmap of non-empty rows and those rows'
-  // uint16 counts, then an FNV-1a checksum. A real 32^3 D3 is about 4 KB (12 LPSB shapes).
+  // Compact bytes for the library store (little-endian): magic "ISG", version (2), layout,
+  // levels, channels, base_bins, per-level scales, then per level a bitmap of non-empty rows
+  // (all channels' rows in order) and those rows' uint16 counts, then an FNV-1a checksum. A
+  // single-channel 32^3 D3 of the paper is about 5 KB, the default 3-channel 16^3 D3 about
+  // 7.5 KB (LPSB means).
   std::vector<std::uint8_t> to_bytes() const;
-  // Parses to_bytes() output. Throws InputError naming the problem for a truncated, corrupted,
-  // wrong-version or inconsistent blob.
+  // Parses to_bytes() output (and version-1 blobs, which have one channel and no channel
+  // byte). Throws InputError naming the problem for a truncated, corrupted, wrong-version or
+  // inconsistent blob.
   static Signature from_bytes(const std::uint8_t* data, std::size_t size);
   static Signature from_bytes(const std::vector<std::uint8_t>& blob) {
     return from_bytes(blob.data(), blob.size());
@@ -120,25 +134,28 @@ class Signature {
   HistogramLayout layout() const { return layout_; }
   int base_bins() const { return base_bins_; }
   int num_levels() const { return levels_; }
-  // Same layout, resolution and scales: the condition for comparing two signatures.
+  int channels() const { return channels_; }
+  // Same layout, resolution, channel count and scales: the condition for comparing two
+  // signatures.
   bool compatible(const Signature& other) const;
 
   // Raw access (used by SignatureIndex and tests).
   const std::uint16_t* data() const { return data_.data(); }
   std::size_t padded_size() const { return data_.size(); }          // all levels, padded
   std::size_t level_offset(int l) const { return offset_[static_cast<std::size_t>(l)]; }
-  std::size_t level_size(int l) const { return size_[static_cast<std::size_t>(l)]; }     // unpadded
+  std::size_t level_size(int l) const { return size_[static_cast<std::size_t>(l)]; }     // unpadded, all channels
   std::size_t level_padded_size(int l) const;
   std::uint32_t level_total(int l) const { return total_[static_cast<std::size_t>(l)]; }
   float level_scale(int l) const { return scale_[static_cast<std::size_t>(l)]; }
 
  private:
-  void init_layout(HistogramLayout layout, int base_bins, int levels);
+  void init_layout(HistogramLayout layout, int base_bins, int levels, int channels);
   void compute_totals();
 
   HistogramLayout layout_ = HistogramLayout::kLine;
   int base_bins_ = 0;
   int levels_ = 0;
+  int channels_ = 1;
   std::vector<std::uint16_t> data_;
   std::vector<std::size_t> offset_, size_;
   std::vector<std::uint32_t> total_;
@@ -153,7 +170,8 @@ float signature_similarity(const Signature& a, const Signature& b,
 
 // Build-once-query-many store of many compatible signatures in one contiguous array, scanned
 // linearly per query. Cube levels of resolution >= 16 are kept row-sparse (only non-zero rows
-// of the distance axis), the rest dense; results are exactly those of signature_similarity. Owns its array. add() and commit() are not thread-safe; scan() after
+// of the distance axis, over all channels; dense when a level has more than 65,536 rows), the
+// rest dense; results are exactly those of signature_similarity. Owns its array. add() and commit() are not thread-safe; scan() after
 // commit() is const and safe to call from several threads at once.
 class SignatureIndex {
  public:

@@ -251,10 +251,13 @@ std::vector<std::int8_t> reconcile(const std::vector<Vote>& votes, const std::ve
 // of its half-bin, at a quarter of the cost of four scattered float adds per pair. Mass past
 // an edge folds into the edge bin.
 
+// |beta| below which a sample lies in the tangent plane up to rounding (unit-cube units).
+constexpr float kPlaneEps = 1e-5f;
+
 // Per-pair mapping parameters of one source sample.
 struct MapParams {
   float px, py, pz, nx, ny, nz;
-  float ka, kb, E;       // spin: fine col = alpha * ka, fine row = (beta + E) * kb
+  float ka, kb, E;       // spin: fine col = alpha * ka; fine row = half -+ |beta| * kb by the sign of beta
   int sfc, sfr;          // spin fine grid columns, rows
   float R2, kd, ks;      // hist: inside when r2 < R2; fine col = dist * kd, fine row = sdf * ks
   int hfc, hfr;          // hist fine grid columns, rows
@@ -264,15 +267,22 @@ struct MapParams {
 // Writes for j in [0, n): spin fine-cell index, hist fine-cell index (-1 outside the radius),
 // and a flag for orientation candidates.
 void map_scalar(const MapParams& m, const float* X, const float* Y, const float* Z, const float* S, int n,
-                std::int32_t* is, std::int32_t* ih, std::uint8_t* flag) {
+                std::int32_t* is, std::int32_t* is2, std::int32_t* ih, std::uint8_t* flag) {
+  const int half = m.sfr / 2;
   for (int j = 0; j < n; ++j) {
     const float dx = X[j] - m.px, dy = Y[j] - m.py, dz = Z[j] - m.pz;
     const float b = m.nx * dx + m.ny * dy + m.nz * dz;
     const float r2 = dx * dx + dy * dy + dz * dz;
     const float a2 = std::max(r2 - b * b, 0.0f);
     const int c = std::min(static_cast<int>(std::sqrt(a2) * m.ka), m.sfc - 1);
-    const int r = std::clamp(static_cast<int>(std::max(b + m.E, 0.0f) * m.kb), 0, m.sfr - 1);
+    // Rows mirror exactly under b -> -b (so flipping a normal reverses the rows).
+    const float ab = std::abs(b);
+    const int q = std::min(static_cast<int>(ab * m.kb), half - 1);
+    const int r = b >= 0 ? half + q : half - 1 - q;
     is[j] = r * m.sfc + c;
+    // In the plane of the sample (|b| at rounding level: flat neighbours), the side is noise:
+    // half a count on each side of the centre line.
+    is2[j] = ab < kPlaneEps ? (b >= 0 ? half - 1 : half) * m.sfc + c : is[j];
     if (r2 < m.R2) {
       const int hc = std::min(static_cast<int>(std::sqrt(r2) * m.kd), m.hfc - 1);
       const int hr = std::min(static_cast<int>(std::max(S[j], 0.0f) * m.ks), m.hfr - 1);
@@ -285,14 +295,16 @@ void map_scalar(const MapParams& m, const float* X, const float* Y, const float*
 }
 
 __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const float* X, const float* Y, const float* Z,
-                                                  const float* S, int n, std::int32_t* is, std::int32_t* ih,
-                                                  std::uint8_t* flag) {
+                                                  const float* S, int n, std::int32_t* is, std::int32_t* is2,
+                                                  std::int32_t* ih, std::uint8_t* flag) {
+  const __m256i half = _mm256_set1_epi32(m.sfr / 2), half1 = _mm256_set1_epi32(m.sfr / 2 - 1);
+  const __m256 eps = _mm256_set1_ps(kPlaneEps), sign = _mm256_set1_ps(-0.0f);
   const __m256 px = _mm256_set1_ps(m.px), py = _mm256_set1_ps(m.py), pz = _mm256_set1_ps(m.pz);
   const __m256 nx = _mm256_set1_ps(m.nx), ny = _mm256_set1_ps(m.ny), nz = _mm256_set1_ps(m.nz);
-  const __m256 ka = _mm256_set1_ps(m.ka), kb = _mm256_set1_ps(m.kb), E = _mm256_set1_ps(m.E);
+  const __m256 ka = _mm256_set1_ps(m.ka), kb = _mm256_set1_ps(m.kb);
   const __m256 R2 = _mm256_set1_ps(m.R2), kd = _mm256_set1_ps(m.kd), ks = _mm256_set1_ps(m.ks);
   const __m256 fr2 = _mm256_set1_ps(m.flag_r2), fa2 = _mm256_set1_ps(m.flag_a2), zero = _mm256_setzero_ps();
-  const __m256i sc_max = _mm256_set1_epi32(m.sfc - 1), sr_max = _mm256_set1_epi32(m.sfr - 1);
+  const __m256i sc_max = _mm256_set1_epi32(m.sfc - 1);
   const __m256i hc_max = _mm256_set1_epi32(m.hfc - 1), hr_max = _mm256_set1_epi32(m.hfr - 1);
   const __m256i sfc = _mm256_set1_epi32(m.sfc), hfc = _mm256_set1_epi32(m.hfc), minus1 = _mm256_set1_epi32(-1);
   int j = 0;
@@ -304,8 +316,15 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
     const __m256 r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
     const __m256 a2 = _mm256_max_ps(_mm256_fnmadd_ps(b, b, r2), zero);
     const __m256i c = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(a2), ka)), sc_max);
-    const __m256i r = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_max_ps(_mm256_add_ps(b, E), zero), kb)), sr_max);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(is + j), _mm256_add_epi32(_mm256_mullo_epi32(r, sfc), c));
+    const __m256 ab = _mm256_andnot_ps(sign, b);
+    const __m256i q = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(ab, kb)), half1);
+    const __m256i pos = _mm256_castps_si256(_mm256_cmp_ps(b, zero, _CMP_GE_OQ));
+    const __m256i r = _mm256_blendv_epi8(_mm256_sub_epi32(half1, q), _mm256_add_epi32(half, q), pos);
+    const __m256i idx = _mm256_add_epi32(_mm256_mullo_epi32(r, sfc), c);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(is + j), idx);
+    const __m256i other = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_blendv_epi8(half, half1, pos), sfc), c);
+    const __m256i near = _mm256_castps_si256(_mm256_cmp_ps(ab, eps, _CMP_LT_OQ));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(is2 + j), _mm256_blendv_epi8(idx, other, near));
     const __m256i hc = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(r2), kd)), hc_max);
     const __m256i hr = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_max_ps(_mm256_loadu_ps(S + j), zero), ks)), hr_max);
     const __m256i hidx = _mm256_add_epi32(_mm256_mullo_epi32(hr, hfc), hc);
@@ -315,11 +334,11 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
     const int mask = _mm256_movemask_ps(f);
     for (int k = 0; k < 8; ++k) flag[j + k] = static_cast<std::uint8_t>((mask >> k) & 1);
   }
-  if (j < n) map_scalar(m, X + j, Y + j, Z + j, S + j, n - j, is + j, ih + j, flag + j);
+  if (j < n) map_scalar(m, X + j, Y + j, Z + j, S + j, n - j, is + j, is2 + j, ih + j, flag + j);
 }
 
 using MapKernel = void (*)(const MapParams&, const float*, const float*, const float*, const float*, int, std::int32_t*,
-                           std::int32_t*, std::uint8_t*);
+                           std::int32_t*, std::int32_t*, std::uint8_t*);
 MapKernel pick_map_kernel() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return map_avx2;
@@ -398,7 +417,7 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
   base.flag_a2 = want_orientation ? op.c2 : -1.0f;
 
   parallel_blocks(n, o.threads, 64, [&](int begin, int end) {
-    std::vector<std::int32_t> is(static_cast<size_t>(n)), ih(static_cast<size_t>(n));
+    std::vector<std::int32_t> is(static_cast<size_t>(n)), is2(static_cast<size_t>(n)), ih(static_cast<size_t>(n));
     std::vector<std::uint8_t> flag(static_cast<size_t>(n));
     std::vector<std::uint32_t> spin_fine(static_cast<size_t>(base.sfc) * base.sfr), hist_fine(static_cast<size_t>(base.hfc) * base.hfr);
     std::vector<float> tmp, front, back, spin_img(static_cast<size_t>(sb) * sb), hist_img(static_cast<size_t>(hs) * hd);
@@ -414,14 +433,15 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
       m.nx = nv.x();
       m.ny = nv.y();
       m.nz = nv.z();
-      kMapKernel(m, X.data(), Y.data(), Z.data(), S.data(), n, is.data(), ih.data(), flag.data());
+      kMapKernel(m, X.data(), Y.data(), Z.data(), S.data(), n, is.data(), is2.data(), ih.data(), flag.data());
       if (want_images) {
         std::fill(spin_fine.begin(), spin_fine.end(), 0u);
         std::fill(hist_fine.begin(), hist_fine.end(), 0u);
         std::uint32_t* sf = spin_fine.data();
         std::uint32_t* hf = hist_fine.data();
         for (int j = 0; j < n; ++j) {
-          ++sf[is[static_cast<size_t>(j)]];
+          ++sf[is[static_cast<size_t>(j)]];  // two half counts (the same cell unless in-plane)
+          ++sf[is2[static_cast<size_t>(j)]];
           const std::int32_t h = ih[static_cast<size_t>(j)];
           if (h >= 0) ++hf[h];
         }
@@ -602,17 +622,41 @@ void encode_hist(const std::uint16_t* h, int bins, Writer& w) {
   }
 }
 
-void decode_hist(Reader& r, int bins, float* out, const char* what) {
+// Decodes one histogram straight to counts summing to kQuant: masses m (c / 255)^2, scaled to
+// the total, rounded; the rounding residual (at most half the non-zero bins) moves the first
+// bins by one count each.
+void decode_hist(Reader& r, int bins, std::uint16_t* out, std::vector<int>& nz, std::vector<float>& mass, const char* what) {
   const float m = r.get<float>(what);
-  if (!std::isfinite(m) || m < 0 || m > 1.0001f) throw InputError(std::string("local signature blob: bad bin scale in ") + what);
+  if (!std::isfinite(m) || !(m > 0) || m > 1.0001f) throw InputError(std::string("local signature blob: bad bin scale in ") + what);
   const std::uint8_t* bitmap = r.take(static_cast<size_t>((bins + 7) / 8), what);
+  nz.clear();
+  mass.clear();
+  double total = 0;
   for (int k = 0; k < bins; ++k) {
-    if (bitmap[k / 8] & (1u << (k % 8))) {
-      const float c = r.get<std::uint8_t>(what) / 255.0f;
-      if (c == 0) throw InputError(std::string("local signature blob: zero code for a non-empty bin in ") + what);
-      out[k] = m * c * c;
-    } else {
-      out[k] = 0;
+    out[k] = 0;
+    if (!(bitmap[k / 8] & (1u << (k % 8)))) continue;
+    const float c = r.get<std::uint8_t>(what) / 255.0f;
+    if (c == 0) throw InputError(std::string("local signature blob: zero code for a non-empty bin in ") + what);
+    nz.push_back(k);
+    mass.push_back(c * c);
+    total += c * c;
+  }
+  if (nz.empty()) throw InputError(std::string("local signature blob: empty ") + what);
+  const double scale = LocalSignatures::kQuant / total;
+  int sum = 0;
+  for (size_t e = 0; e < nz.size(); ++e) {
+    const int v = static_cast<int>(std::lround(mass[e] * scale));
+    out[nz[e]] = static_cast<std::uint16_t>(std::min(v, LocalSignatures::kQuant));
+    sum += out[nz[e]];
+  }
+  for (size_t e = 0; sum != LocalSignatures::kQuant; e = (e + 1) % nz.size()) {
+    std::uint16_t& v = out[nz[e]];
+    if (sum < LocalSignatures::kQuant) {
+      ++v;
+      ++sum;
+    } else if (v > 0) {  // sum > kQuant >= 0: some bin is positive, so this ends
+      --v;
+      --sum;
     }
   }
 }
@@ -765,11 +809,13 @@ LocalSignatures LocalSignatures::from_bytes(const std::uint8_t* data, std::size_
   const size_t min_per = 8 + static_cast<size_t>((ns + 7) / 8 + (nh + 7) / 8);
   if (static_cast<size_t>(n) * min_per > r.n - r.pos) throw InputError("local signature blob: truncated (too short for its sample count)");
   out = LocalSignatures(L, static_cast<int>(n));
-  std::vector<float> spin(static_cast<size_t>(ns)), hist(static_cast<size_t>(nh));
+  std::vector<int> nz;
+  std::vector<float> mass;
   for (int i = 0; i < static_cast<int>(n); ++i) {
-    decode_hist(r, ns, spin.data(), "spin image");
-    decode_hist(r, nh, hist.data(), "SDF-distance histogram");
-    out.set(i, spin.data(), hist.data());
+    std::uint16_t* row = out.mutable_row(i);
+    decode_hist(r, ns, row, nz, mass, "spin image");
+    decode_hist(r, nh, row + out.spin_padded(), nz, mass, "SDF-distance histogram");
+    out.build_levels(row);
   }
   if (r.pos != r.n) throw InputError("local signature blob: " + std::to_string(r.n - r.pos) + " unexpected trailing bytes");
   return out;
@@ -798,7 +844,7 @@ float pyramid_match_2d(const float* a, const float* b, int rows, int cols, float
       mn += std::min(la[k], lb[k]);
     }
     const double m = std::max(ma, mb);
-    if (!(m > 0)) throw InputError("pyramid_match_2d: a histogram has zero mass");
+    if (!(ma > 0) || !(mb > 0)) throw InputError("pyramid_match_2d: a histogram has zero mass");
     num += w * mn / m;
     den += w;
     if (rows * cols == 1) break;

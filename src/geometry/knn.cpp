@@ -119,14 +119,15 @@ std::vector<KnnHit> KnnIndex::knn(const float* query, int k) const {
   return out;
 }
 
-std::vector<KnnHit> KnnIndex::radius(const float* query, float radius) const {
+std::vector<KnnHit> KnnIndex::radius(const float* query, float radius, bool sorted) const {
   std::vector<KnnHit> out;
   if (!impl_ || !impl_->tree || !(radius > 0)) return out;
   std::vector<std::pair<int, float>> hits;
   impl_->tree->radius(query, radius * radius, hits);
-  std::sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
-    return a.second < b.second || (a.second == b.second && a.first < b.first);
-  });
+  if (sorted)
+    std::sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
+      return a.second < b.second || (a.second == b.second && a.first < b.first);
+    });
   out.reserve(hits.size());
   for (const auto& h : hits) out.push_back({h.first, h.second});
   return out;

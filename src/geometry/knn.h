@@ -53,8 +53,8 @@ class KnnIndex {
   // Same, as a vector of hits, nearest first.
   std::vector<KnnHit> knn(const float* query, int k) const;
   // Every point with Euclidean distance < radius from `query`, nearest first (radius <= 0
-  // gives none).
-  std::vector<KnnHit> radius(const float* query, float radius) const;
+  // gives none); sorted = false skips the ordering (faster; order then unspecified).
+  std::vector<KnnHit> radius(const float* query, float radius, bool sorted = true) const;
   // The nearest point to `query` (index -1 when the index is empty).
   KnnHit nearest(const float* query) const;
 

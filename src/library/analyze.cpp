@@ -50,12 +50,17 @@ ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptio
 
 std::string analysis_fingerprint(const AnalyzeOptions& o) {
   // Every field that changes a stored value. Bump `v` when the algorithms themselves change.
+  // v2: multi-channel D3 (descriptors/d3.h), kMaxPairwise distances, signature blob version 2.
   std::ostringstream s;
-  s << "v1 n=" << o.sampling.count << " seed=" << o.sampling.seed << " cone=" << o.sdf.cone_angle_deg
+  s << "v2 n=" << o.sampling.count << " seed=" << o.sampling.seed << " cone=" << o.sdf.cone_angle_deg
     << " rays=" << o.sdf.rays << " norm=" << static_cast<int>(o.sdf.normalization)
     << " smooth=" << o.sdf.smooth_neighbors << " d3=" << o.d3.bins << "/" << o.d3.own_bin_mass << "/"
-    << static_cast<int>(o.d3.distance_normalization) << " d2=" << o.d2.bins << "/"
-    << static_cast<int>(o.d2.distance_normalization) << " q=" << o.quantize.base_cap;
+    << o.d3.sigma_bins << "/" << static_cast<int>(o.d3.distance_normalization) << "/" << o.d3.max_pairs << " ch=";
+  for (const D3Channel& c : o.d3.channels)
+    s << static_cast<int>(c.descriptor) << ":" << c.weight << ":" << c.pair_weight_exponent << ",";
+  s << " chp=" << o.d3.pair_weight_floor << "/" << o.d3.log_alpha << "/" << o.d3.log_range_percentile << "/"
+    << o.d3.centrality_scale << " d2=" << o.d2.bins << "/" << static_cast<int>(o.d2.distance_normalization)
+    << " q=" << o.quantize.base_cap;
   return s.str();
 }
 

@@ -15,6 +15,7 @@
 #include <limits>
 #include <mutex>
 #include <random>
+#include <utility>
 #include <string>
 
 #include "core/error.h"
@@ -100,35 +101,51 @@ PartMap part_map(const LocalSignatures& s, bool spin, int levels) {
 //  order n >= 1: the homogeneous kernel map of Vedaldi & Zisserman 2012 with n frequencies:
 //    sqrt(x) * [sqrt(L k(0)), sqrt(2 L k(jL)) cos(jL log x), sqrt(2 L k(jL)) sin(jL log x)], j = 1..n,
 //    k(w) = 2 / (pi (1 + 4 w^2)) the spectrum of the intersection kernel's e^{-|l| / 2}.
-// Tabulated for every count 0..kQuant.
+// sqrt(x) is computed; the cos / sin factors come from a table over log x in 2048 steps (the top
+// 7 mantissa bits and the exponent of float(c): the angle is off by at most L / 256 rad). The
+// table is 32 KB at order 2 and stays in L1, where one over every count (640 KB) missed cache on
+// most look-ups (it made the projection 3x slower).
 struct FeatureTable {
+  static constexpr int kBuckets = 2048;
   int order = 0;
   float period = 0;
-  std::vector<float> v;  // (kQuant + 1) * width
+  float a0 = 1;           // sqrt(L k(0)) (1 for order 0)
+  std::vector<float> ang; // kBuckets x 2 order: a_j cos, a_j sin at the bucket's centre
   int width() const { return 2 * order + 1; }
+  static int bucket(std::uint16_t c) {
+    const float f = static_cast<float>(c);
+    std::uint32_t bits;
+    std::memcpy(&bits, &f, 4);
+    const int b = static_cast<int>(bits >> 16) - (127 << 7);  // c >= 1: exponent >= 127
+    return std::clamp(b, 0, kBuckets - 1);
+  }
+  // Writes width() values for a count c >= 1.
+  void feature(std::uint16_t c, float* out) const {
+    const float sx = std::sqrt(static_cast<float>(c) * (1.0f / LocalSignatures::kQuant));
+    out[0] = a0 * sx;
+    if (order == 0) return;
+    const float* t = ang.data() + static_cast<size_t>(bucket(c)) * (2 * order);
+    for (int j = 0; j < 2 * order; ++j) out[1 + j] = sx * t[j];
+  }
 };
 
 FeatureTable make_feature_table(int order, float period) {
   FeatureTable t;
   t.order = order;
   t.period = period;
-  const int w = t.width();
-  t.v.assign(static_cast<size_t>(LocalSignatures::kQuant + 1) * w, 0.0f);
   const double L = period, pi = 3.14159265358979323846;
   auto spectrum = [&](double w) { return 2.0 / (pi * (1.0 + 4.0 * w * w)); };
-  for (int c = 1; c <= LocalSignatures::kQuant; ++c) {
-    const double x = static_cast<double>(c) / LocalSignatures::kQuant;
-    float* o = t.v.data() + static_cast<size_t>(c) * w;
-    const double sx = std::sqrt(x), lx = std::log(x);
-    if (order == 0) {
-      o[0] = static_cast<float>(sx);
-      continue;
-    }
-    o[0] = static_cast<float>(sx * std::sqrt(L * spectrum(0)));
+  if (order == 0) return t;
+  t.a0 = static_cast<float>(std::sqrt(L * spectrum(0)));
+  t.ang.assign(static_cast<size_t>(FeatureTable::kBuckets) * 2 * order, 0.0f);
+  for (int b = 0; b < FeatureTable::kBuckets; ++b) {
+    // Bucket b holds floats with exponent e = b / 128 and mantissa (b % 128 + [0, 1)) / 128.
+    const double c = std::ldexp(1.0 + (b % 128 + 0.5) / 128.0, b / 128);
+    const double lx = std::log(c / LocalSignatures::kQuant);
     for (int j = 1; j <= order; ++j) {
-      const double a = sx * std::sqrt(2 * L * spectrum(j * L));
-      o[2 * j - 1] = static_cast<float>(a * std::cos(j * L * lx));
-      o[2 * j] = static_cast<float>(a * std::sin(j * L * lx));
+      const double a = std::sqrt(2 * L * spectrum(j * L));
+      t.ang[static_cast<size_t>(b) * 2 * order + 2 * (j - 1)] = static_cast<float>(a * std::cos(j * L * lx));
+      t.ang[static_cast<size_t>(b) * 2 * order + 2 * (j - 1) + 1] = static_cast<float>(a * std::sin(j * L * lx));
     }
   }
   return t;
@@ -146,6 +163,8 @@ struct PartSpace {
   int dpad = 0;                // row stride of Uext: d + 1 rounded up to a multiple of 16
   std::vector<float> Uext;     // D x dpad row-major: [U | mu | 0]; a library feature times it
                                // gives [U^T phi, phi . mu] in one sparse product
+  std::vector<std::uint16_t> Ubf;  // Uext in bfloat16 for the AVX-512 BF16 projection: per active
+                                   // value, (W + 1) / 2 rows of dpad pairs (features 2p, 2p + 1)
   Eigen::VectorXf mu;          // D: mean query feature
   Eigen::VectorXf Umu;         // d: U^T mu
   std::vector<float> coords;   // (d + 1) x Mp row-major: U^T (phi_q - mu), then a row of ones
@@ -155,7 +174,6 @@ struct PartSpace {
 void sparse_feature(const std::uint16_t* row, const PartSpace& ps, std::vector<std::pair<int, float>>& out) {
   out.clear();
   const int w = ps.table->width();
-  const float* tv = ps.table->v.data();
   const std::uint16_t* p = row + ps.map.begin;
   const std::size_t n = ps.map.end - ps.map.begin;
   for (std::size_t k = 0; k < n; ++k) {
@@ -163,9 +181,18 @@ void sparse_feature(const std::uint16_t* row, const PartSpace& ps, std::vector<s
     const int a = ps.active[k];
     if (a < 0) continue;
     const float sc = ps.map.scale[k];
-    const float* f = tv + static_cast<size_t>(p[k]) * w;
+    float f[8];
+    ps.table->feature(p[k], f);
     for (int t = 0; t < w; ++t) out.emplace_back(a + t, sc * f[t]);
   }
+}
+
+// float -> bfloat16, round to nearest even (no NaNs here).
+inline std::uint16_t to_bf16(float x) {
+  std::uint32_t b;
+  std::memcpy(&b, &x, 4);
+  b += 0x7fffu + ((b >> 16) & 1u);
+  return static_cast<std::uint16_t>(b >> 16);
 }
 
 // Orthonormal basis of the columns of Y (thin QR).
@@ -251,6 +278,16 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
     ps.Uext[static_cast<size_t>(a) * ps.dpad + d] = ps.mu[a];
   }
 
+  {
+    const int W = table.width(), P = (W + 1) / 2, values = D / W;
+    ps.Ubf.assign(static_cast<size_t>(std::max(values, 1)) * P * ps.dpad * 2, 0);
+    for (int v = 0; v < values; ++v)
+      for (int t = 0; t < W; ++t)
+        for (int k = 0; k < ps.dpad; ++k)
+          ps.Ubf[((static_cast<size_t>(v) * P + t / 2) * ps.dpad + k) * 2 + t % 2] =
+              to_bf16(ps.Uext[static_cast<size_t>(v * W + t) * ps.dpad + k]);
+  }
+
   // Query coordinates, (d + 1) x Mp, transposed for the scan kernel.
   ps.coords.assign(static_cast<size_t>(d + 1) * static_cast<size_t>(Mp), 0.0f);
   Eigen::VectorXf c(d);
@@ -264,56 +301,122 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
   return ps;
 }
 
+// A locality order of the query samples in signature space: recursive median splits on the
+// widest of the first few spin coordinates (k-d tree leaves of at most 16 samples). With the
+// query stored in this order, the candidates of one library sample fall into a few contiguous
+// blocks, so the exact re-rank reads each block once from cache for many pairs.
+template <class Coord>
+std::vector<int> locality_order(int M, int dims, const Coord& coord) {
+  std::vector<int> order(static_cast<size_t>(M));
+  for (int j = 0; j < M; ++j) order[static_cast<size_t>(j)] = j;
+  dims = std::min(dims, 6);
+  std::vector<std::pair<int, int>> stack = {{0, M}};
+  while (!stack.empty()) {
+    const auto [lo, hi] = stack.back();
+    stack.pop_back();
+    if (hi - lo <= 16) continue;
+    int best_k = 0;
+    float best_spread = -1;
+    for (int k = 0; k < dims; ++k) {
+      float mn = std::numeric_limits<float>::infinity(), mx = -mn;
+      for (int t = lo; t < hi; ++t) {
+        const float v = coord(order[static_cast<size_t>(t)], k);
+        mn = std::min(mn, v);
+        mx = std::max(mx, v);
+      }
+      if (mx - mn > best_spread) {
+        best_spread = mx - mn;
+        best_k = k;
+      }
+    }
+    const int mid = lo + (hi - lo) / 2;
+    std::nth_element(order.begin() + lo, order.begin() + mid, order.begin() + hi,
+                     [&](int x, int y) { return coord(x, best_k) < coord(y, best_k); });
+    stack.emplace_back(lo, mid);
+    stack.emplace_back(mid, hi);
+  }
+  return order;
+}
+
+// Reorders the query columns of a part: new column t holds old column order[t].
+void permute_columns(PartSpace& ps, const std::vector<int>& order, int Mp) {
+  std::vector<float> c(ps.coords.size(), 0.0f);
+  for (int k = 0; k <= ps.dims; ++k)
+    for (size_t t = 0; t < order.size(); ++t)
+      c[static_cast<size_t>(k) * Mp + t] = ps.coords[static_cast<size_t>(k) * Mp + static_cast<size_t>(order[t])];
+  ps.coords.swap(c);
+}
+
 // Library row coordinates: out[0, d] = [U^T phi_p, phi_p . mu + top] (d + 1 floats), the sparse
 // feature of the row times Uext, accumulated in registers (V vectors of the target's width).
+__attribute__((target("avx512f"), always_inline)) inline __m512 fma512(float a, const float* x, __m512 acc) {
+  return _mm512_fmadd_ps(_mm512_set1_ps(a), _mm512_loadu_ps(x), acc);
+}
+__attribute__((target("avx2,fma"), always_inline)) inline __m256 fma256(float a, const float* x, __m256 acc) {
+  return _mm256_fmadd_ps(_mm256_set1_ps(a), _mm256_loadu_ps(x), acc);
+}
+
 // The non-zero stored values of a row are found 32 (AVX-512) or 16 (AVX2) at a time with a
 // vector compare and visited through the set bits (a branch per value would mispredict on
-// these ~10%-dense rows); two accumulator sets alternate to hide the FMA latency.
-template <int V>
+// these ~10%-dense rows); the feature's 2 ORDER + 1 values are formed in registers and
+// alternate between two accumulator sets to hide the FMA latency.
+template <int V, int ORDER>
 __attribute__((target("avx512f,avx512bw"))) void model_coords_avx512(const std::uint16_t* row, const PartSpace& ps,
                                                                      float* out) {
+  constexpr int W = 2 * ORDER + 1;
   __m512 acc0[V], acc1[V];
+#pragma GCC unroll 8
   for (int v = 0; v < V; ++v) acc0[v] = acc1[v] = _mm512_setzero_ps();
-  const int w = ps.table->width(), dp = ps.dpad;
-  const float* tv = ps.table->v.data();
+  const int dp = ps.dpad;
+  const FeatureTable& ft = *ps.table;
   const std::uint16_t* p = row + ps.map.begin;
   const int n = static_cast<int>(ps.map.end - ps.map.begin);  // a multiple of 32
-  bool odd = false;
   for (int k0 = 0; k0 < n; k0 += 32) {
     std::uint32_t m = _mm512_test_epi16_mask(_mm512_loadu_si512(p + k0), _mm512_set1_epi16(-1)) &
                       ps.active_bits[static_cast<size_t>(k0 / 32)];
     while (m) {
       const int k = k0 + __builtin_ctz(m);
       m &= m - 1;
-      const float sc = ps.map.scale[static_cast<size_t>(k)];
-      const float* f = tv + static_cast<size_t>(p[k]) * w;
+      const std::uint16_t c = p[k];
+      const float sx = ps.map.scale[static_cast<size_t>(k)] * std::sqrt(static_cast<float>(c) * (1.0f / LocalSignatures::kQuant));
+      const float* ang = ORDER ? ft.ang.data() + static_cast<size_t>(FeatureTable::bucket(c)) * (2 * ORDER) : nullptr;
       const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
-      for (int t = 0; t < w; ++t, u += dp) {
-        const __m512 c = _mm512_set1_ps(sc * f[t]);
-        if (odd) {
-          for (int v = 0; v < V; ++v) acc1[v] = _mm512_fmadd_ps(c, _mm512_loadu_ps(u + 16 * v), acc1[v]);
-        } else {
-          for (int v = 0; v < V; ++v) acc0[v] = _mm512_fmadd_ps(c, _mm512_loadu_ps(u + 16 * v), acc0[v]);
+      // Feature value t (compile-time unrolled), into accumulator set t % 2.
+      auto step = [&](auto tc) __attribute__((target("avx512f,avx512bw"), always_inline)) {
+        constexpr int t = decltype(tc)::value;
+        const float f = t == 0 ? ft.a0 * sx : sx * ang[t - 1];
+        const float* ut = u + t * dp;
+#pragma GCC unroll 8
+        for (int v = 0; v < V; ++v) {
+          if constexpr (t % 2 == 0) {
+            acc0[v] = fma512(f, ut + 16 * v, acc0[v]);
+          } else {
+            acc1[v] = fma512(f, ut + 16 * v, acc1[v]);
+          }
         }
-        odd = !odd;
-      }
+      };
+      [&]<int... T>(std::integer_sequence<int, T...>) __attribute__((target("avx512f,avx512bw"), always_inline)) {
+        (step(std::integral_constant<int, T>{}), ...);
+      }(std::make_integer_sequence<int, W>{});
     }
   }
   alignas(64) float tmp[16 * V];
+#pragma GCC unroll 8
   for (int v = 0; v < V; ++v) _mm512_store_ps(tmp + 16 * v, _mm512_add_ps(acc0[v], acc1[v]));
   for (int k = 0; k <= ps.dims; ++k) out[k] = tmp[k];
   out[ps.dims] += ps.map.top;
 }
 
-template <int V>
+template <int V, int ORDER>
 __attribute__((target("avx2,fma,bmi"))) void model_coords_avx2(const std::uint16_t* row, const PartSpace& ps, float* out) {
+  constexpr int W = 2 * ORDER + 1;
   __m256 acc0[V], acc1[V];
+#pragma GCC unroll 8
   for (int v = 0; v < V; ++v) acc0[v] = acc1[v] = _mm256_setzero_ps();
-  const int w = ps.table->width(), dp = ps.dpad;
-  const float* tv = ps.table->v.data();
+  const int dp = ps.dpad;
+  const FeatureTable& ft = *ps.table;
   const std::uint16_t* p = row + ps.map.begin;
   const int n = static_cast<int>(ps.map.end - ps.map.begin);  // a multiple of 32
-  bool odd = false;
   for (int k0 = 0; k0 < n; k0 += 16) {
     const __m256i x = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + k0));
     // Two mask bits per 16-bit value; keep the low one of each pair.
@@ -324,21 +427,30 @@ __attribute__((target("avx2,fma,bmi"))) void model_coords_avx2(const std::uint16
       m &= m - 1;
       if (!((act >> b) & 1u)) continue;
       const int k = k0 + b;
-      const float sc = ps.map.scale[static_cast<size_t>(k)];
-      const float* f = tv + static_cast<size_t>(p[k]) * w;
+      const std::uint16_t c = p[k];
+      const float sx = ps.map.scale[static_cast<size_t>(k)] * std::sqrt(static_cast<float>(c) * (1.0f / LocalSignatures::kQuant));
+      const float* ang = ORDER ? ft.ang.data() + static_cast<size_t>(FeatureTable::bucket(c)) * (2 * ORDER) : nullptr;
       const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
-      for (int t = 0; t < w; ++t, u += dp) {
-        const __m256 c = _mm256_set1_ps(sc * f[t]);
-        if (odd) {
-          for (int v = 0; v < V; ++v) acc1[v] = _mm256_fmadd_ps(c, _mm256_loadu_ps(u + 8 * v), acc1[v]);
-        } else {
-          for (int v = 0; v < V; ++v) acc0[v] = _mm256_fmadd_ps(c, _mm256_loadu_ps(u + 8 * v), acc0[v]);
+      auto step = [&](auto tc) __attribute__((target("avx2,fma,bmi"), always_inline)) {
+        constexpr int t = decltype(tc)::value;
+        const float f = t == 0 ? ft.a0 * sx : sx * ang[t - 1];
+        const float* ut = u + t * dp;
+#pragma GCC unroll 8
+        for (int v = 0; v < V; ++v) {
+          if constexpr (t % 2 == 0) {
+            acc0[v] = fma256(f, ut + 8 * v, acc0[v]);
+          } else {
+            acc1[v] = fma256(f, ut + 8 * v, acc1[v]);
+          }
         }
-        odd = !odd;
-      }
+      };
+      [&]<int... T>(std::integer_sequence<int, T...>) __attribute__((target("avx2,fma,bmi"), always_inline)) {
+        (step(std::integral_constant<int, T>{}), ...);
+      }(std::make_integer_sequence<int, W>{});
     }
   }
   alignas(32) float tmp[8 * V];
+#pragma GCC unroll 8
   for (int v = 0; v < V; ++v) _mm256_store_ps(tmp + 8 * v, _mm256_add_ps(acc0[v], acc1[v]));
   for (int k = 0; k <= ps.dims; ++k) out[k] = tmp[k];
   out[ps.dims] += ps.map.top;
@@ -347,13 +459,13 @@ __attribute__((target("avx2,fma,bmi"))) void model_coords_avx2(const std::uint16
 void model_coords_scalar(const std::uint16_t* row, const PartSpace& ps, float* out) {
   const int w = ps.table->width(), dp = ps.dpad, d1 = ps.dims + 1;
   std::fill(out, out + d1, 0.0f);
-  const float* tv = ps.table->v.data();
   const std::uint16_t* p = row + ps.map.begin;
   const int n = static_cast<int>(ps.map.end - ps.map.begin);
   for (int k = 0; k < n; ++k) {
     if (p[k] == 0 || ps.active[static_cast<size_t>(k)] < 0) continue;
     const float sc = ps.map.scale[static_cast<size_t>(k)];
-    const float* f = tv + static_cast<size_t>(p[k]) * w;
+    float f[8];
+    ps.table->feature(p[k], f);
     const float* u = ps.Uext.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)]) * dp;
     for (int t = 0; t < w; ++t, u += dp) {
       const float c = sc * f[t];
@@ -372,25 +484,112 @@ Isa detect_isa() {
 }
 const Isa kIsa = detect_isa();
 
-void model_coords(const std::uint16_t* row, const PartSpace& ps, float* out) {
-  if (kIsa == Isa::kAvx512) {
-    switch (ps.dpad / 16) {
-      case 1: return model_coords_avx512<1>(row, ps, out);
-      case 2: return model_coords_avx512<2>(row, ps, out);
-      case 3: return model_coords_avx512<3>(row, ps, out);
-      case 4: return model_coords_avx512<4>(row, ps, out);
-      default: break;
+// The same product with AVX-512 BF16: two feature values per dot-product lane (vdpbf16ps),
+// half the instructions of the float form; bfloat16 keeps 8 bits of mantissa, finer than the
+// 8-bit coordinates the scan uses next.
+template <int V, int ORDER>
+__attribute__((target("avx512f,avx512bw,avx512bf16"))) void model_coords_bf16(const std::uint16_t* row, const PartSpace& ps,
+                                                                               float* out) {
+  constexpr int W = 2 * ORDER + 1, P = (W + 1) / 2;
+  __m512 acc0[V], acc1[V];
+#pragma GCC unroll 8
+  for (int v = 0; v < V; ++v) acc0[v] = acc1[v] = _mm512_setzero_ps();
+  const int dp = ps.dpad;
+  const FeatureTable& ft = *ps.table;
+  const std::uint16_t* p = row + ps.map.begin;
+  const int n = static_cast<int>(ps.map.end - ps.map.begin);  // a multiple of 32
+  for (int k0 = 0; k0 < n; k0 += 32) {
+    std::uint32_t m = _mm512_test_epi16_mask(_mm512_loadu_si512(p + k0), _mm512_set1_epi16(-1)) &
+                      ps.active_bits[static_cast<size_t>(k0 / 32)];
+    while (m) {
+      const int k = k0 + __builtin_ctz(m);
+      m &= m - 1;
+      const std::uint16_t c = p[k];
+      const float sx = ps.map.scale[static_cast<size_t>(k)] * std::sqrt(static_cast<float>(c) * (1.0f / LocalSignatures::kQuant));
+      float f[2 * P];
+      f[0] = ft.a0 * sx;
+      if constexpr (ORDER > 0) {
+        const float* ang = ft.ang.data() + static_cast<size_t>(FeatureTable::bucket(c)) * (2 * ORDER);
+        for (int t = 1; t < W; ++t) f[t] = sx * ang[t - 1];
+      }
+      if constexpr (W % 2 == 1) f[W] = 0.0f;
+      const std::uint16_t* u = ps.Ubf.data() + static_cast<size_t>(ps.active[static_cast<size_t>(k)] / W) * P * dp * 2;
+      auto step = [&](auto pc) __attribute__((target("avx512f,avx512bw,avx512bf16"), always_inline)) {
+        constexpr int q = decltype(pc)::value;
+        const std::uint32_t pair = static_cast<std::uint32_t>(to_bf16(f[2 * q])) | (static_cast<std::uint32_t>(to_bf16(f[2 * q + 1])) << 16);
+        const __m512bh bc = (__m512bh)_mm512_set1_epi32(static_cast<int>(pair));
+        const std::uint16_t* uq = u + static_cast<size_t>(q) * dp * 2;
+#pragma GCC unroll 8
+        for (int v = 0; v < V; ++v) {
+          const __m512bh w = (__m512bh)_mm512_loadu_si512(uq + 32 * v);
+          if constexpr (q % 2 == 0) {
+            acc0[v] = _mm512_dpbf16_ps(acc0[v], bc, w);
+          } else {
+            acc1[v] = _mm512_dpbf16_ps(acc1[v], bc, w);
+          }
+        }
+      };
+      [&]<int... Q>(std::integer_sequence<int, Q...>) __attribute__((target("avx512f,avx512bw,avx512bf16"), always_inline)) {
+        (step(std::integral_constant<int, Q>{}), ...);
+      }(std::make_integer_sequence<int, P>{});
     }
-  } else if (kIsa == Isa::kAvx2) {
+  }
+  alignas(64) float tmp[16 * V];
+#pragma GCC unroll 8
+  for (int v = 0; v < V; ++v) _mm512_store_ps(tmp + 16 * v, _mm512_add_ps(acc0[v], acc1[v]));
+  for (int k = 0; k <= ps.dims; ++k) out[k] = tmp[k];
+  out[ps.dims] += ps.map.top;
+}
+
+bool has_bf16() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512bf16") && __builtin_cpu_supports("avx512bw");
+}
+const bool kHasBf16 = has_bf16();
+
+template <int ORDER>
+bool model_coords_simd(Isa isa, bool bf16, const std::uint16_t* row, const PartSpace& ps, float* out) {
+  if (isa == Isa::kAvx512 && bf16) {
     switch (ps.dpad / 16) {
-      case 1: return model_coords_avx2<2>(row, ps, out);
-      case 2: return model_coords_avx2<4>(row, ps, out);
-      case 3: return model_coords_avx2<6>(row, ps, out);
-      case 4: return model_coords_avx2<8>(row, ps, out);
+      case 1: model_coords_bf16<1, ORDER>(row, ps, out); return true;
+      case 2: model_coords_bf16<2, ORDER>(row, ps, out); return true;
+      case 3: model_coords_bf16<3, ORDER>(row, ps, out); return true;
+      case 4: model_coords_bf16<4, ORDER>(row, ps, out); return true;
       default: break;
     }
   }
-  model_coords_scalar(row, ps, out);
+  if (isa == Isa::kAvx512) {
+    switch (ps.dpad / 16) {
+      case 1: model_coords_avx512<1, ORDER>(row, ps, out); return true;
+      case 2: model_coords_avx512<2, ORDER>(row, ps, out); return true;
+      case 3: model_coords_avx512<3, ORDER>(row, ps, out); return true;
+      case 4: model_coords_avx512<4, ORDER>(row, ps, out); return true;
+      default: return false;
+    }
+  }
+  if (isa == Isa::kAvx2) {
+    switch (ps.dpad / 16) {
+      case 1: model_coords_avx2<2, ORDER>(row, ps, out); return true;
+      case 2: model_coords_avx2<4, ORDER>(row, ps, out); return true;
+      case 3: model_coords_avx2<6, ORDER>(row, ps, out); return true;
+      case 4: model_coords_avx2<8, ORDER>(row, ps, out); return true;
+      default: return false;
+    }
+  }
+  return false;
+}
+
+// Library row coordinates (see above); the scalar form for dims above 63 or without AVX2.
+void model_coords(Isa isa, bool bf16, const std::uint16_t* row, const PartSpace& ps, float* out) {
+  bool done = false;
+  switch (ps.table->order) {
+    case 0: done = model_coords_simd<0>(isa, bf16, row, ps, out); break;
+    case 1: done = model_coords_simd<1>(isa, bf16, row, ps, out); break;
+    case 2: done = model_coords_simd<2>(isa, bf16, row, ps, out); break;
+    case 3: done = model_coords_simd<3>(isa, bf16, row, ps, out); break;
+    default: break;
+  }
+  if (!done) model_coords_scalar(row, ps, out);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -546,13 +745,11 @@ struct ScanKernel {
   void (*fn)(const ScanArgs&);
 };
 
-ScanKernel pick_scan() {
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512f")) return {8, scan_avx512};
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return {4, scan_avx2};
+ScanKernel scan_kernel(Isa isa) {
+  if (isa == Isa::kAvx512) return {8, scan_avx512};
+  if (isa == Isa::kAvx2) return {4, scan_avx2};
   return {4, scan_scalar<4>};
 }
-const ScanKernel kScan = pick_scan();
 
 // The best 16 or 32 of a row in AVX-512 registers: values sorted descending (padded with
 // -inf), their indices alongside. An insertion is a handful of register operations.
@@ -686,9 +883,15 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) void scan_vnni(const Scan
   const std::int8_t* CS = a.qs->codes.data();
   const std::int8_t* CH = a.qh->codes.data();
   for (int j = 0; j < a.Mp; j += 16) {
+    // The accumulators start at minus the columns' offset correction (unsigned library codes).
+    const __m512i cs = _mm512_sub_epi32(_mm512_setzero_si512(), _mm512_loadu_si512(a.qs->corr.data() + j));
+    const __m512i ch = _mm512_sub_epi32(_mm512_setzero_si512(), _mm512_loadu_si512(a.qh->corr.data() + j));
     __m512i sa[R], ha[R];
 #pragma GCC unroll 8
-    for (int r = 0; r < R; ++r) sa[r] = ha[r] = _mm512_setzero_si512();
+    for (int r = 0; r < R; ++r) {
+      sa[r] = cs;
+      ha[r] = ch;
+    }
     for (int g = 0; g < Gs; ++g) {
       const __m512i c = _mm512_loadu_si512(CS + (static_cast<size_t>(g) * a.Mp + j) * 4);
 #pragma GCC unroll 8
@@ -699,16 +902,15 @@ __attribute__((target("avx512f,avx512bw,avx512vnni"))) void scan_vnni(const Scan
 #pragma GCC unroll 8
       for (int r = 0; r < R; ++r) ha[r] = _mm512_dpbusd_epi32(ha[r], _mm512_set1_epi32(static_cast<int>(a.Ah[r * Gh + g])), c);
     }
-    const __m512i cs = _mm512_loadu_si512(a.qs->corr.data() + j), ch = _mm512_loadu_si512(a.qh->corr.data() + j);
     const __m512 ss = _mm512_loadu_ps(a.qs->scale.data() + j), sh = _mm512_loadu_ps(a.qh->scale.data() + j);
     const int valid = std::min(16, a.M - j);
     const __mmask16 vmask = static_cast<__mmask16>(valid >= 16 ? 0xffff : ((1u << valid) - 1u));
     __mmask16 hit[R];
 #pragma GCC unroll 8
     for (int r = 0; r < R; ++r) {
-      const __m512 sv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, _mm512_sub_epi32(sa[r], cs)),
+      const __m512 sv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, sa[r]),
                                         _mm512_mul_ps(ss, _mm512_set1_ps(a.ts[r])), _mm512_set1_ps(a.ms[r]));
-      const __m512 hv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, _mm512_sub_epi32(ha[r], ch)),
+      const __m512 hv = _mm512_fmadd_ps(_mm512_maskz_cvtepi32_ps(0xffff, ha[r]),
                                         _mm512_mul_ps(sh, _mm512_set1_ps(a.th[r])), _mm512_set1_ps(a.mh[r]));
       const __m512 v = _mm512_mul_ps(_mm512_maskz_max_ps(0xffff, sv, zero), _mm512_maskz_max_ps(0xffff, hv, zero));
       const float thr = kTopMode ? a.tops[r].val[a.k - 1] : a.heaps[r].thr;
@@ -796,10 +998,14 @@ struct CorrespondenceIndex::Impl {
   LocalSignatures query;
   CorrespondenceIndexOptions options;
   int M = 0, Mp = 0;
-  FeatureTable table;
+  FeatureTable spin_table, hist_table;
   PartSpace spin, hist;
-  bool int8 = false;  // the 8-bit scan is used
+  Isa isa = Isa::kScalar;  // instruction set used (options.simd, capped by the CPU)
+  bool int8 = false;       // the 8-bit scan is used
+  bool bf16 = false;       // the bfloat16 projection is used
   Int8Part spin8, hist8;
+  std::vector<int> perm;    // query sample stored at position t is perm[t] (locality order)
+  LocalSignatures sorted;   // the query's signatures in that order
 };
 
 CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndexOptions& options)
@@ -807,7 +1013,7 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   if (options.candidates < 1) throw InputError("correspondence index: candidates must be >= 1");
   if (options.spin_dims < 1 || options.hist_dims < 1) throw InputError("correspondence index: dims must be >= 1");
   if (options.threads < 0) throw InputError("correspondence index: threads must be >= 0");
-  if (options.feature_order < 0 || options.feature_order > 3) throw InputError("correspondence index: feature_order must be in [0, 3]");
+  if (options.feature_order < 0 || options.feature_order > 3) throw InputError("correspondence index: feature_order must be in [0, 3]");  // width <= 7
   if (!(options.feature_period > 0) || !std::isfinite(options.feature_period))
     throw InputError("correspondence index: feature_period must be positive");
   Impl& m = *impl_;
@@ -816,10 +1022,23 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   m.M = m.query.size();
   m.Mp = (m.M + 15) / 16 * 16;
   if (m.M == 0) return;
-  m.table = make_feature_table(options.feature_order, options.feature_period);
-  m.spin = build_space(m.query, true, m.table, options.feature_levels, options.spin_dims, options.fit_samples, options.seed, m.Mp);
-  m.hist = build_space(m.query, false, m.table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
-  m.int8 = options.int8_scan && kHasVnni;
+  m.spin_table = make_feature_table(options.feature_order, options.feature_period);
+  m.hist_table = make_feature_table(options.feature_order, options.feature_period);
+  m.spin = build_space(m.query, true, m.spin_table, options.feature_levels, options.spin_dims, options.fit_samples, options.seed, m.Mp);
+  m.hist = build_space(m.query, false, m.hist_table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
+  const int Mp = m.Mp;
+  const PartSpace& sp = m.spin;
+  m.perm = locality_order(m.M, sp.dims, [&](int j, int k) { return sp.coords[static_cast<size_t>(k) * Mp + static_cast<size_t>(j)]; });
+  permute_columns(m.spin, m.perm, m.Mp);
+  permute_columns(m.hist, m.perm, m.Mp);
+  m.sorted = LocalSignatures(m.query.layout(), m.M);
+  for (int t = 0; t < m.M; ++t)
+    std::memcpy(m.sorted.mutable_row(t), m.query.row(m.perm[static_cast<size_t>(t)]), m.query.stride() * sizeof(std::uint16_t));
+  m.isa = kIsa;
+  if (options.simd == CorrespondenceSimd::kAvx2 && m.isa == Isa::kAvx512) m.isa = Isa::kAvx2;
+  if (options.simd == CorrespondenceSimd::kScalar) m.isa = Isa::kScalar;
+  m.int8 = options.int8_scan && kHasVnni && m.isa == Isa::kAvx512;
+  m.bf16 = options.bf16_projection && kHasBf16 && m.isa == Isa::kAvx512;
   if (m.int8) {
     m.spin8 = make_int8_part(m.spin, m.M, m.Mp);
     m.hist8 = make_int8_part(m.hist, m.M, m.Mp);
@@ -842,46 +1061,73 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
   res.best_match.assign(static_cast<size_t>(N), -1);
   if (m.M == 0 || N == 0) return res;
 
+  const ScanKernel kScan = scan_kernel(m.isa);
   const int R = m.int8 ? kVnniRows : kScan.rows;
   const int ds1 = m.spin.dims + 1, dh1 = m.hist.dims + 1;
   const int k = std::min(m.options.candidates, m.M);
-  const int groups = (N + R - 1) / R;
-  const int Np = groups * R;
-  // Phase 1+2 per group of R rows: coordinates, then the scan; the k candidates of each row
-  // land in cand[row * k ...] (count in ncand[row]), best first.
+  const int Gs = m.spin8.groups, Gh = m.hist8.groups;
   std::vector<int> cand(static_cast<size_t>(N) * k);
-  std::vector<float> cval(static_cast<size_t>(N) * k);  // their approximate values
   std::vector<int> ncand(static_cast<size_t>(N), 0);
-  std::vector<float> As(static_cast<size_t>(Np) * ds1, 0.0f), Ah(static_cast<size_t>(Np) * dh1, 0.0f);
+  std::vector<float> As(static_cast<size_t>(N) * ds1), Ah(static_cast<size_t>(N) * dh1);
+  // 8-bit form of the coordinates (int8 scan only).
+  std::vector<std::uint32_t> cs8(m.int8 ? static_cast<size_t>(N) * Gs : 0), ch8(m.int8 ? static_cast<size_t>(N) * Gh : 0);
+  std::vector<float> ts(static_cast<size_t>(N)), th(static_cast<size_t>(N)), ms(static_cast<size_t>(N)), mh(static_cast<size_t>(N));
   std::atomic<long long> exact_pairs{0};
   std::mutex stats_mu;
   double project_ms = 0, scan_ms = 0, rerank_ms = 0;
+  auto add_time = [&](double& into, double t) {
+    std::lock_guard<std::mutex> lock(stats_mu);
+    into += t;
+  };
 
+  // Phase 1: each library row's coordinates in the query's subspaces.
+  parallel_blocks(N, m.options.threads, 256, [&](int b0, int b1) {
+    const double t0 = stats ? cpu_now_ms() : 0.0;
+    for (int i = b0; i < b1; ++i) {
+      const size_t u = static_cast<size_t>(i);
+      model_coords(m.isa, m.bf16, model.row(i), m.spin, As.data() + u * ds1);
+      model_coords(m.isa, m.bf16, model.row(i), m.hist, Ah.data() + u * dh1);
+      if (m.int8) {
+        quantize_row(As.data() + u * ds1, m.spin.dims, Gs, cs8.data() + u * Gs, ts[u], ms[u]);
+        quantize_row(Ah.data() + u * dh1, m.hist.dims, Gh, ch8.data() + u * Gh, th[u], mh[u]);
+      }
+    }
+    if (stats) add_time(project_ms, cpu_now_ms() - t0);
+  });
+  // Rows in a locality order of their spin coordinates: consecutive rows are similar, so the
+  // re-rank finds the candidates' signatures still in cache.
+  const std::vector<int> order =
+      locality_order(N, m.spin.dims, [&](int i, int d) { return As[static_cast<size_t>(i) * ds1 + static_cast<size_t>(d)]; });
+
+  // Phase 2: the scan, in groups of R rows.
+  const int groups = (N + R - 1) / R;
+  const int top_mode = !m.int8 ? 0 : (k <= 16 ? 1 : (k <= 32 ? 2 : 0));
   parallel_blocks(groups, m.options.threads, 16, [&](int g0, int g1) {
     const double t0 = stats ? cpu_now_ms() : 0.0;
-    for (int i = g0 * R; i < std::min(N, g1 * R); ++i) {
-      model_coords(model.row(i), m.spin, As.data() + static_cast<size_t>(i) * ds1);
-      model_coords(model.row(i), m.hist, Ah.data() + static_cast<size_t>(i) * dh1);
-    }
-    const double t1 = stats ? cpu_now_ms() : 0.0;
     const int cap = 4 * k;
     std::vector<std::uint64_t> buf(static_cast<size_t>(R) * cap);
     std::vector<TopK> heaps(static_cast<size_t>(R));
     std::vector<TopSimd> tops(static_cast<size_t>(R));
-    const int top_mode = !m.int8 ? 0 : (k <= 16 ? 1 : (k <= 32 ? 2 : 0));
-    const int Gs = m.spin8.groups, Gh = m.hist8.groups;
-    std::vector<std::uint32_t> cs8(static_cast<size_t>(R) * Gs), ch8(static_cast<size_t>(R) * Gh);
-    std::vector<float> ts(static_cast<size_t>(R), 1.0f), th(static_cast<size_t>(R), 1.0f), ms(static_cast<size_t>(R), 0.0f),
-        mh(static_cast<size_t>(R), 0.0f);
+    std::vector<std::uint32_t> gs8(static_cast<size_t>(R) * Gs, 0x80808080u), gh8(static_cast<size_t>(R) * Gh, 0x80808080u);
+    std::vector<float> gts(static_cast<size_t>(R), 1.0f), gth(static_cast<size_t>(R), 1.0f), gms(static_cast<size_t>(R), 0.0f),
+        gmh(static_cast<size_t>(R), 0.0f);
+    std::vector<float> gAs(static_cast<size_t>(R) * ds1, 0.0f), gAh(static_cast<size_t>(R) * dh1, 0.0f);
     for (int g = g0; g < g1; ++g) {
+      const int rn = std::min(R, N - g * R);
+      auto row_of = [&](int r) { return order[static_cast<size_t>(g * R + r)]; };
       for (int r = 0; r < R; ++r) heaps[static_cast<size_t>(r)] = TopK{k, cap, 0, -std::numeric_limits<float>::infinity(), buf.data() + static_cast<size_t>(r) * cap};
       if (m.int8) {
-        for (int r = 0; r < R; ++r) {
-          const size_t i = static_cast<size_t>(g) * R + static_cast<size_t>(r);
-          quantize_row(As.data() + i * ds1, m.spin.dims, Gs, cs8.data() + static_cast<size_t>(r) * Gs, ts[static_cast<size_t>(r)], ms[static_cast<size_t>(r)]);
-          quantize_row(Ah.data() + i * dh1, m.hist.dims, Gh, ch8.data() + static_cast<size_t>(r) * Gh, th[static_cast<size_t>(r)], mh[static_cast<size_t>(r)]);
+        for (int r = 0; r < rn; ++r) {
+          const size_t u = static_cast<size_t>(row_of(r));
+          std::copy_n(cs8.data() + u * Gs, Gs, gs8.data() + static_cast<size_t>(r) * Gs);
+          std::copy_n(ch8.data() + u * Gh, Gh, gh8.data() + static_cast<size_t>(r) * Gh);
+          gts[static_cast<size_t>(r)] = ts[u];
+          gth[static_cast<size_t>(r)] = th[u];
+          gms[static_cast<size_t>(r)] = ms[u];
+          gmh[static_cast<size_t>(r)] = mh[u];
         }
-        ScanArgs8 a{cs8.data(), ch8.data(), ts.data(), th.data(), ms.data(), mh.data(), &m.spin8, &m.hist8, m.M, m.Mp,
+        for (int r = rn; r < R; ++r) gms[static_cast<size_t>(r)] = gmh[static_cast<size_t>(r)] = 0.0f;  // padding rows
+        ScanArgs8 a{gs8.data(), gh8.data(), gts.data(), gth.data(), gms.data(), gmh.data(), &m.spin8, &m.hist8, m.M, m.Mp,
                     heaps.data(), tops.data(), k};
         for (auto& t : tops) t.clear();
         if (top_mode == 1) {
@@ -892,91 +1138,64 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
           scan_vnni<0, kVnniRows>(a);
         }
       } else {
-        ScanArgs a{As.data() + static_cast<size_t>(g) * R * ds1, Ah.data() + static_cast<size_t>(g) * R * dh1, ds1, dh1,
-                   m.spin.coords.data(), m.hist.coords.data(), m.M, m.Mp, heaps.data()};
+        for (int r = 0; r < R; ++r) {
+          if (r < rn) {
+            const size_t u = static_cast<size_t>(row_of(r));
+            std::copy_n(As.data() + u * ds1, ds1, gAs.data() + static_cast<size_t>(r) * ds1);
+            std::copy_n(Ah.data() + u * dh1, dh1, gAh.data() + static_cast<size_t>(r) * dh1);
+          } else {
+            std::fill_n(gAs.data() + static_cast<size_t>(r) * ds1, ds1, 0.0f);
+            std::fill_n(gAh.data() + static_cast<size_t>(r) * dh1, dh1, 0.0f);
+          }
+        }
+        ScanArgs a{gAs.data(), gAh.data(), ds1, dh1, m.spin.coords.data(), m.hist.coords.data(), m.M, m.Mp, heaps.data()};
         kScan.fn(a);
       }
-      for (int r = 0; r < R && g * R + r < N; ++r) {
+      for (int r = 0; r < rn; ++r) {
+        const size_t row = static_cast<size_t>(row_of(r));
+        int c = 0;
         if (top_mode) {
-          const size_t row = static_cast<size_t>(g * R + r);
-          int c = 0;
+          const TopSimd& t = tops[static_cast<size_t>(r)];
           for (int l = 0; l < k; ++l)
-            if (tops[static_cast<size_t>(r)].idx[l] >= 0) {
-              cand[row * k + static_cast<size_t>(c)] = tops[static_cast<size_t>(r)].idx[l];
-              cval[row * k + static_cast<size_t>(c++)] = tops[static_cast<size_t>(r)].val[l];
-            }
-          ncand[row] = c;
-          continue;
+            if (t.idx[l] >= 0) cand[row * k + static_cast<size_t>(c++)] = t.idx[l];
+        } else {
+          TopK& h = heaps[static_cast<size_t>(r)];
+          h.cut();
+          for (int t = 0; t < h.size; ++t) cand[row * k + static_cast<size_t>(c++)] = TopK::index(h.buf[t]);
         }
-        TopK& h = heaps[static_cast<size_t>(r)];
-        h.cut();
-        std::sort(h.buf, h.buf + h.size, std::greater<std::uint64_t>());
-        const size_t row = static_cast<size_t>(g * R + r);
-        for (int c = 0; c < h.size; ++c) {
-          cand[row * k + static_cast<size_t>(c)] = TopK::index(h.buf[c]);
-          cval[row * k + static_cast<size_t>(c)] = TopK::value(h.buf[c]);
-        }
-        ncand[row] = h.size;
+        ncand[row] = c;
       }
     }
-    if (stats) {
-      const double t2 = cpu_now_ms();
-      std::lock_guard<std::mutex> lock(stats_mu);
-      project_ms += t1 - t0;
-      scan_ms += t2 - t1;
-    }
+    if (stats) add_time(scan_ms, cpu_now_ms() - t0);
   });
 
-  // Phase 3: exact re-rank in tiles of kTileRows library rows x kTileCols query rows whose
-  // signatures fit in L2 together: each block of library rows sorts its (row, candidate) pairs
-  // by the candidate's query block (counting sort), then visits them block by block.
-  constexpr int kTileRows = 64, kTileCols = 128;
-  const int row_blocks = (N + kTileRows - 1) / kTileRows;
-  const int col_blocks = (m.M + kTileCols - 1) / kTileCols;
-  parallel_blocks(row_blocks, m.options.threads, 4, [&](int rb0, int rb1) {
+  // Phase 3: exact re-rank of the candidates, rows in the locality order (the query is stored in
+  // one too): consecutive rows share about a third of their candidates, which are then still in
+  // cache.
+  parallel_blocks(N, m.options.threads, 256, [&](int b0, int b1) {
     const double t0 = stats ? cpu_now_ms() : 0.0;
     long long pairs = 0;
-    std::vector<int> count(static_cast<size_t>(col_blocks) + 1);
-    std::vector<std::pair<int, int>> sorted;  // (library row, query row)
-    std::vector<float> best;
-    std::vector<int> best_j;
-    for (int rb = rb0; rb < rb1; ++rb) {
-      const int r0 = rb * kTileRows, r1 = std::min(N, r0 + kTileRows);
-      std::fill(count.begin(), count.end(), 0);
-      for (int i = r0; i < r1; ++i) {
-        const int nc = ncand[static_cast<size_t>(i)];
-        const int* c = cand.data() + static_cast<size_t>(i) * k;
-        for (int t = 0; t < nc; ++t) ++count[static_cast<size_t>(c[t] / kTileCols) + 1];
-      }
-      for (int b = 0; b < col_blocks; ++b) count[static_cast<size_t>(b) + 1] += count[static_cast<size_t>(b)];
-      sorted.resize(static_cast<size_t>(count[static_cast<size_t>(col_blocks)]));
-      for (int i = r0; i < r1; ++i) {
-        const int nc = ncand[static_cast<size_t>(i)];
-        const int* c = cand.data() + static_cast<size_t>(i) * k;
-        for (int t = 0; t < nc; ++t) sorted[static_cast<size_t>(count[static_cast<size_t>(c[t] / kTileCols)]++)] = {i, c[t]};
-      }
-      best.assign(static_cast<size_t>(r1 - r0), -1.0f);
-      best_j.assign(static_cast<size_t>(r1 - r0), std::numeric_limits<int>::max());
-      for (const auto& [i, j] : sorted) {
-        const float v = correspondence(model, i, m.query, j);
-        float& b = best[static_cast<size_t>(i - r0)];
-        int& bj = best_j[static_cast<size_t>(i - r0)];
-        if (v > b || (v == b && j < bj)) {  // order-independent: ties to the lowest query index
+    for (int o = b0; o < b1; ++o) {
+      const int i = order[static_cast<size_t>(o)];
+      float b = -1.0f;
+      int bj = std::numeric_limits<int>::max();
+      const int nc = ncand[static_cast<size_t>(i)];
+      const int* c = cand.data() + static_cast<size_t>(i) * k;
+      for (int t = 0; t < nc; ++t) {
+        const float v = correspondence(model, i, m.sorted, c[t]);
+        const int j = m.perm[static_cast<size_t>(c[t])];
+        if (v > b || (v == b && j < bj)) {  // ties to the lowest query index
           b = v;
           bj = j;
         }
       }
-      pairs += static_cast<long long>(sorted.size());
-      for (int i = r0; i < r1; ++i) {
-        float b = best[static_cast<size_t>(i - r0)];
-        int bj = best_j[static_cast<size_t>(i - r0)];
-        if (ncand[static_cast<size_t>(i)] == 0) {  // every approximation was NaN: exact over all
-          for (int j = 0; j < m.M; ++j) best_of(model, i, m.query, &j, 1, b, bj);
-          pairs += m.M;
-        }
-        res.score[static_cast<size_t>(i)] = b;
-        res.best_match[static_cast<size_t>(i)] = bj;
+      pairs += nc;
+      if (nc == 0) {  // every approximation was NaN: exact over all query samples
+        for (int j = 0; j < m.M; ++j) best_of(model, i, m.query, &j, 1, b, bj);
+        pairs += m.M;
       }
+      res.score[static_cast<size_t>(i)] = b;
+      res.best_match[static_cast<size_t>(i)] = bj;
     }
     exact_pairs += pairs;
     if (stats) {

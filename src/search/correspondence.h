@@ -4,18 +4,21 @@
 //
 // Paper: Chaudhuri & Koltun 2010, section 3.2 ("Efficiency"): all pairs is quadratic, so the
 // paper finds the best q with kernelized locality-sensitive hashing (Kulis & Grauman 2009),
-// reporting the exact nearest neighbour 84% of the time with 6% error. Here instead:
-//  1. An explicit approximate feature map of each part's pyramid-match kernel: the square roots
-//     of all pyramid levels, weighted like the pyramid match (their inner product is a
-//     pyramid-weighted Bhattacharyya coefficient, a tight proxy of histogram intersection:
-//     min(a, b) <= sqrt(a b)), projected onto the principal subspace of the *query's* features
-//     (plus their mean). For a fixed library sample p this ranks the query samples almost
-//     exactly as the full inner products do, because only the component of p inside the span
-//     of the query's features matters.
-//  2. For every library sample, both parts' approximate kernels against every query sample with
-//     one register-blocked matrix product (AVX-512 / AVX2 / scalar, picked at run time), their
-//     product, and the `candidates` best query samples.
-//  3. The exact cor(p, q) on those candidates; the best is the answer.
+// reporting the exact nearest neighbour 84% of the time with 6% error. Here instead, an
+// approximate search with an exact re-rank:
+//  1. An explicit feature map of each part's pyramid-match kernel: every stored value of every
+//     pyramid level goes through the homogeneous kernel map of the intersection kernel
+//     (Vedaldi & Zisserman 2012; 2 frequencies, 5 features per value), weighted like the
+//     pyramid match, so that an inner product of two feature vectors approximates the part's
+//     similarity. The features are projected onto the principal subspace of the *query's*
+//     features (plus their mean): for a fixed library sample p this keeps the inner products
+//     with every query sample, since only p's component inside the span of the query's
+//     features meets them.
+//  2. For every library sample, both parts' approximate kernels against every query sample in
+//     one register-blocked matrix product (8-bit AVX-512 VNNI; else float AVX-512 / AVX2 /
+//     scalar, picked at run time), their product, and the `candidates` best query samples.
+//  3. The exact cor(p, q) of those candidates; the best is the answer, so every returned score
+//     is an exact cor and never above the exact maximum.
 // Measured against exact all-pairs on real LPSB pairs by eval/correspondence_eval.h.
 #pragma once
 
@@ -37,26 +40,35 @@ struct CorrespondenceResult {
 // Throws InputError when the two signature sets are not compatible.
 CorrespondenceResult correspondence_exact(const LocalSignatures& model, const LocalSignatures& query, int threads = 1);
 
+// Highest instruction set the approximate search may use (lower ones are there for old CPUs and
+// for tests that compare the paths); the CPU's own support caps it.
+enum class CorrespondenceSimd : std::uint8_t { kAuto, kAvx2, kScalar };
+
 struct CorrespondenceIndexOptions {
-  int candidates = 32;     // query samples kept per library sample by the approximate scan (k)
-  int spin_dims = 40;      // principal components of the spin-image feature map (<= 63)
-  int hist_dims = 20;      // principal components of the SDF-distance feature map (<= 63)
-  int feature_order = 1;   // 0: square roots (Hellinger); 1: homogeneous kernel map of the
-                           // intersection kernel with one frequency (3 features per bin)
-  float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map
+  int candidates = 24;     // query samples kept per library sample by the approximate scan and
+                           // re-ranked exactly (k)
+  int spin_dims = 63;      // principal components of the spin-image feature map (fast path <= 63)
+  int hist_dims = 63;      // principal components of the SDF-distance feature map (fast path <= 63)
+  int feature_order = 2;   // frequencies of the homogeneous kernel map (0: square roots, i.e.
+                           // Hellinger; n: 2n + 1 features per histogram value); at most 3
+  float feature_period = 0.8f;  // sampling period L of the homogeneous kernel map
   int feature_levels = 0;  // pyramid levels in the feature map, finest first (0: all)
-  int fit_samples = 1024;  // query samples used to fit the principal subspace (<= 0: all)
+  int fit_samples = 512;   // query samples used to fit the principal subspaces (<= 0: all)
   std::uint64_t seed = 1;  // which query samples fit the subspace (reproducible)
   bool int8_scan = true;   // 8-bit coordinates in the scan where the CPU has AVX-512 VNNI
                            // (4x the products per instruction; else the float scan)
+  bool bf16_projection = true;  // bfloat16 products in the library-side projection where the CPU
+                                // has AVX-512 BF16 (half the instructions; else float)
+  CorrespondenceSimd simd = CorrespondenceSimd::kAuto;  // instruction set cap (kAuto: the best available)
   int threads = 1;         // build and match threads (0: TBB default, 1: calling thread)
 };
 
-// Work done by one match() call (for benchmarks and the evaluation).
+// Work done by one match() call (for benchmarks and the evaluation), CPU time of the threads
+// that did it.
 struct CorrespondenceStats {
-  double project_ms = 0;  // library features onto the query's subspace
-  double scan_ms = 0;     // approximate kernels of all pairs + candidate selection
-  double rerank_ms = 0;   // exact re-rank of the candidates
+  double project_ms = 0;      // library features onto the query's subspaces
+  double scan_ms = 0;         // approximate kernels of all pairs + candidate selection
+  double rerank_ms = 0;       // exact re-rank of the candidates
   long long exact_pairs = 0;  // exact cor evaluations
 };
 
@@ -64,8 +76,9 @@ struct CorrespondenceStats {
 // its projected features; match() is const and safe to call from several threads at once.
 class CorrespondenceIndex {
  public:
-  // Throws InputError for bad options (candidates < 1, dims < 1). An empty query gives an index
-  // whose match() returns score 0 and best_match -1 for every sample.
+  // Throws InputError for bad options (candidates < 1, dims < 1, feature_order outside [0, 3],
+  // feature_period <= 0, threads < 0). An empty query gives an index whose match() returns
+  // score 0 and best_match -1 for every sample.
   explicit CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndexOptions& options = {});
   ~CorrespondenceIndex();
   CorrespondenceIndex(CorrespondenceIndex&&) noexcept;
@@ -76,9 +89,10 @@ class CorrespondenceIndex {
   const LocalSignatures& query() const;
   const CorrespondenceIndexOptions& options() const;
 
-  // Approximate correspondence scores of every sample of `model` (its best query sample is the
-  // exact best among the approximate candidates, its score that exact cor). Throws InputError
-  // when `model` is not compatible with the query.
+  // Approximate correspondence scores of every sample of `model`: its best query sample is the
+  // exact best among the approximate candidates and its score that exact cor (<= the exact
+  // maximum; ties go to the lowest query index). Throws InputError when `model` is not
+  // compatible with the query.
   CorrespondenceResult match(const LocalSignatures& model, CorrespondenceStats* stats = nullptr) const;
 
  private:

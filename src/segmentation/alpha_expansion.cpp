@@ -9,7 +9,7 @@ namespace inspire {
 
 namespace {
 
-using FlowGraph = maxflow::Graph<double, double, double>;
+using FlowGraph = maxflow::Graph<float, float, float>;
 
 double energy_of(const std::vector<float>& unary, int L, const std::vector<PottsEdge>& edges, const std::vector<int>& l) {
   double e = 0;
@@ -66,7 +66,7 @@ AlphaExpansionResult alpha_expansion(const std::vector<float>& unary, int num_la
         if (v < 0) continue;
         const float* u = unary.data() + static_cast<size_t>(p) * static_cast<size_t>(L);
         // cap_source is paid when v ends in SINK (x = 1), cap_sink when in SOURCE (x = 0).
-        g.add_tweights(v, u[alpha], u[l[static_cast<size_t>(p)]]);
+        g.add_tweights(v, u[alpha], u[l[static_cast<size_t>(p)]]);  // float capacities: ample for costs ~1e-3..1e3
       }
       for (const auto& e : edges) {
         const int va = node_of[static_cast<size_t>(e.a)], vb = node_of[static_cast<size_t>(e.b)];
@@ -79,16 +79,16 @@ AlphaExpansionResult alpha_expansion(const std::vector<float>& unary, int num_la
           const int lfree = va < 0 ? lb : la;
           const int lf = va < 0 ? la : lb;
           const double keep = (lfree != lf) ? w : 0.0, sw = (alpha != lf) ? w : 0.0;
-          g.add_tweights(v, sw, keep);
+          g.add_tweights(v, static_cast<float>(sw), static_cast<float>(keep));
           continue;
         }
         // E(0,0)=A, E(0,1)=B, E(1,0)=C, E(1,1)=D=0 with x = 1 meaning "switch to alpha".
         const double A = (la != lb) ? w : 0.0, B = w, C = w;  // la, lb != alpha here
         // E = A + (C - A) x_a + (D - C) x_b + (B + C - A - D)(1 - x_a) x_b
         const double ca = C - A;
-        if (ca >= 0) g.add_tweights(va, ca, 0); else g.add_tweights(va, 0, -ca);
-        g.add_tweights(vb, 0, C);  // (D - C) x_b = -C x_b  ->  constant -C plus C (1 - x_b)
-        g.add_edge(va, vb, B + C - A, 0);
+        if (ca >= 0) g.add_tweights(va, static_cast<float>(ca), 0.0f); else g.add_tweights(va, 0.0f, static_cast<float>(-ca));
+        g.add_tweights(vb, 0.0f, static_cast<float>(C));  // (D - C) x_b = -C x_b  ->  constant -C plus C (1 - x_b)
+        g.add_edge(va, vb, static_cast<float>(B + C - A), 0.0f);
       }
       g.maxflow();
       std::vector<int> cand = l;

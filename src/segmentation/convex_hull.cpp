@@ -1,60 +1,16 @@
 #include "segmentation/convex_hull.h"
 
-extern "C" {
-#include <libqhull_r/qhull_ra.h>
-}
+// QhullQh (the C++ interface's qhT) rather than a bare qhT: libqhullcpp, linked into this
+// library, replaces qh_fprintf with one that requires it. The rest of libqhullcpp's headers do
+// not compile as C++20, so the C entry points are driven directly, as Qhull::runQhull does.
+#include <libqhullcpp/QhullQh.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
+#include <memory>
 
 namespace inspire {
-
-namespace {
-
-// Qhull reports errors to a FILE*; they are expected (flat clusters) and handled, so send them
-// nowhere. Opened once, never closed; stdio locks make concurrent writes safe.
-FILE* null_file() {
-  static FILE* f = std::fopen("/dev/null", "w");
-  return f;
-}
-
-bool run_qhull(const std::vector<coordT>& pts, const std::vector<int>& subset, const char* cmd, ConvexHull& out) {
-  qhT qh_storage;
-  qhT* qh = &qh_storage;
-  FILE* err = null_file();
-  qh_zero(qh, err);
-  std::vector<coordT> buf(pts);  // qhull may permute/joggle its input
-  const int code = qh_new_qhull(qh, 3, static_cast<int>(subset.size()), buf.data(), False, const_cast<char*>(cmd),
-                                nullptr, err);
-  bool ok = false;
-  if (code == 0) {
-    qh_getarea(qh, qh->facet_list);
-    out.volume = qh->totvol;
-    out.area = qh->totarea;
-    out.vertices.clear();
-    out.planes.clear();
-    vertexT* vertex;
-    FORALLvertices {
-      const int id = qh_pointid(qh, vertex->point);
-      if (id >= 0 && id < static_cast<int>(subset.size())) out.vertices.push_back(subset[static_cast<size_t>(id)]);
-    }
-    facetT* facet;
-    FORALLfacets {
-      if (facet->upperdelaunay) continue;
-      out.planes.emplace_back(facet->normal[0], facet->normal[1], facet->normal[2], facet->offset);
-    }
-    std::sort(out.vertices.begin(), out.vertices.end());
-    ok = std::isfinite(out.volume) && out.volume > 0 && !out.planes.empty();
-  }
-  qh_freeqhull(qh, !qh_ALL);
-  int curlong = 0, totlong = 0;
-  qh_memfreeshort(qh, &curlong, &totlong);
-  return ok;
-}
-
-}  // namespace
 
 double ConvexHull::depth(const Vec3& x) const {
   if (!valid || planes.empty()) return -std::numeric_limits<double>::infinity();
@@ -83,7 +39,7 @@ ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
   ConvexHull h;
   h.vertices = subset;
   if (subset.size() < 4) return h;
-  std::vector<coordT> pts;
+  std::vector<double> pts;
   pts.reserve(subset.size() * 3);
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (int i : subset) {
@@ -94,12 +50,39 @@ ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
       hi[d] = std::max(hi[d], v);
     }
   }
-  if (!((hi - lo).maxCoeff() > 0)) return h;  // all points coincide
+  if (!((hi - lo).maxCoeff() > 0) || !(hi - lo).allFinite()) return h;  // coincident or non-finite
+  auto storage = std::make_unique<orgQhull::QhullQh>();
+  qhT* qh = storage.get();
+  char command[] = "qhull";
   ConvexHull out;
-  // Qt: triangulated output; on a flat or otherwise degenerate set Qhull fails: not valid.
-  if (run_qhull(pts, subset, "qhull Qt", out)) {
-    out.valid = true;
-    return out;
+  out.vertices.reserve(subset.size());
+  bool ran = false;
+  {
+    QH_TRY_NO_THROW_(qh) {
+      // Only plain C calls and writes to objects that outlive this block (longjmp on error).
+      qh_initflags(qh, command);
+      qh_init_B(qh, pts.data(), static_cast<int>(subset.size()), 3, False);
+      qh_qhull(qh);
+      qh_getarea(qh, qh->facet_list);
+      out.volume = qh->totvol;
+      out.area = qh->totarea;
+      for (vertexT* vertex = qh->vertex_list; vertex && vertex->next; vertex = vertex->next) {
+        const int id = qh_pointid(qh, vertex->point);
+        if (id >= 0 && id < static_cast<int>(subset.size())) out.vertices.push_back(subset[static_cast<size_t>(id)]);
+      }
+      for (facetT* facet = qh->facet_list; facet && facet->next; facet = facet->next) {
+        if (facet->upperdelaunay || !facet->normal) continue;
+        out.planes.emplace_back(facet->normal[0], facet->normal[1], facet->normal[2], facet->offset);
+      }
+      ran = true;
+    }
+    qh->NOerrexit = True;
+    if (QH_TRY_status != 0) ran = false;  // degenerate (e.g. coplanar) input: no 3-D hull
+  }
+  if (ran) {
+    std::sort(out.vertices.begin(), out.vertices.end());
+    out.valid = std::isfinite(out.volume) && out.volume > 0 && !out.planes.empty();
+    if (out.valid) return out;
   }
   return h;
 }

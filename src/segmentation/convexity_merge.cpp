@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cmath>
 #include <map>
+#include <limits>
 #include <numeric>
+#include <queue>
 
 #include "geometry/knn.h"
 #include "segmentation/convex_hull.h"
@@ -24,8 +27,10 @@ std::vector<int> subsample(const std::vector<int>& members, int max_points) {
 }
 
 // Normals for facing-aware depth (set per call site; null: plain depth).
-double concavity_of(const MatX3f& P, const std::vector<int>& pts, const MatX3f* N = nullptr) {
-  const ConvexHull h = convex_hull(P, pts);
+double concavity_of(const MatX3f& P, const std::vector<int>& pts, const MatX3f* N = nullptr,
+                    const std::vector<int>* hull_points = nullptr, std::vector<int>* hull_vertices = nullptr) {
+  const ConvexHull h = convex_hull(P, hull_points ? *hull_points : pts);
+  if (hull_vertices) *hull_vertices = h.valid ? h.vertices : (hull_points ? *hull_points : pts);
   if (!h.valid) return 0.0;
   double sum = 0;
   for (int i : pts)
@@ -99,8 +104,127 @@ std::vector<int> split_at_creases(const SampleGraph& local, const std::vector<in
   return out;
 }
 
+namespace {
+
+// Dijkstra over the local graph restricted to nodes with cluster id `c`.
+void dijkstra(const SampleGraph& g, const std::vector<int>& cl, int c, int src, std::vector<float>& dist,
+              std::vector<int>* parent) {
+  using Item = std::pair<float, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> pq;
+  dist[static_cast<size_t>(src)] = 0;
+  if (parent) (*parent)[static_cast<size_t>(src)] = -1;
+  pq.push({0.0f, src});
+  while (!pq.empty()) {
+    const auto [d, u] = pq.top();
+    pq.pop();
+    if (d > dist[static_cast<size_t>(u)]) continue;
+    for (int e = g.offset[static_cast<size_t>(u)]; e < g.offset[static_cast<size_t>(u) + 1]; ++e) {
+      const int v = g.adj[static_cast<size_t>(e)];
+      if (cl[static_cast<size_t>(v)] != c) continue;
+      const float nd = d + g.edges[static_cast<size_t>(g.adj_edge[static_cast<size_t>(e)])].spatial_dist;
+      if (nd < dist[static_cast<size_t>(v)]) {
+        dist[static_cast<size_t>(v)] = nd;
+        if (parent) (*parent)[static_cast<size_t>(v)] = u;
+        pq.push({nd, v});
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::vector<int> split_branches(const SampleGraph& g, const std::vector<int>& clusters_in, float min_persistence,
+                                int min_samples) {
+  std::vector<int> cl = clusters_in;
+  const int L = compact_labels(cl);
+  const int n = g.num_nodes;
+  std::vector<std::vector<int>> members(static_cast<size_t>(L));
+  for (int i = 0; i < n; ++i) members[static_cast<size_t>(cl[static_cast<size_t>(i)])].push_back(i);
+  std::vector<int> out = cl;
+  int next_label = L;
+  const float inf = std::numeric_limits<float>::infinity();
+  std::vector<float> dist(static_cast<size_t>(n), inf);
+  std::vector<int> parent(static_cast<size_t>(n), -1);
+  std::vector<int> uf(static_cast<size_t>(n), -1);
+  std::vector<float> birth(static_cast<size_t>(n), 0);
+  std::vector<int> comp_size(static_cast<size_t>(n), 0);
+  std::vector<std::vector<int>> comp_members(static_cast<size_t>(n));
+  auto find = [&](int x) {
+    while (uf[static_cast<size_t>(x)] != x) x = uf[static_cast<size_t>(x)] = uf[static_cast<size_t>(uf[static_cast<size_t>(x)])];
+    return x;
+  };
+  for (int c = 0; c < L; ++c) {
+    const auto& mem = members[static_cast<size_t>(c)];
+    if (static_cast<int>(mem.size()) < 2 * min_samples) continue;
+    auto reset = [&]() {
+      for (int i : mem) dist[static_cast<size_t>(i)] = inf;
+    };
+    auto farthest = [&]() {
+      int best = mem[0];
+      for (int i : mem)
+        if (dist[static_cast<size_t>(i)] < inf && dist[static_cast<size_t>(i)] > dist[static_cast<size_t>(best)]) best = i;
+      return best;
+    };
+    // Double sweep for the diameter, then its midpoint as the geodesic centre.
+    reset();
+    dijkstra(g, cl, c, mem[0], dist, nullptr);
+    const int a = farthest();
+    reset();
+    dijkstra(g, cl, c, a, dist, &parent);
+    const int b = farthest();
+    const float half = 0.5f * dist[static_cast<size_t>(b)];
+    int centre = b;
+    while (parent[static_cast<size_t>(centre)] >= 0 && dist[static_cast<size_t>(centre)] > half) centre = parent[static_cast<size_t>(centre)];
+    reset();
+    dijkstra(g, cl, c, centre, dist, nullptr);
+    // Split tree of superlevel sets of dist (samples unreachable from the centre are skipped).
+    std::vector<int> order;
+    for (int i : mem)
+      if (dist[static_cast<size_t>(i)] < inf) order.push_back(i);
+    std::sort(order.begin(), order.end(), [&](int x, int y) {
+      return dist[static_cast<size_t>(x)] > dist[static_cast<size_t>(y)] || (dist[static_cast<size_t>(x)] == dist[static_cast<size_t>(y)] && x < y);
+    });
+    for (int i : mem) {
+      uf[static_cast<size_t>(i)] = -1;
+      comp_members[static_cast<size_t>(i)].clear();
+    }
+    for (int v : order) {
+      uf[static_cast<size_t>(v)] = v;
+      birth[static_cast<size_t>(v)] = dist[static_cast<size_t>(v)];
+      comp_members[static_cast<size_t>(v)].assign(1, v);
+      for (int e = g.offset[static_cast<size_t>(v)]; e < g.offset[static_cast<size_t>(v) + 1]; ++e) {
+        const int u = g.adj[static_cast<size_t>(e)];
+        if (cl[static_cast<size_t>(u)] != c || uf[static_cast<size_t>(u)] < 0) continue;
+        int ru = find(u), rv = find(v);
+        if (ru == rv) continue;
+        // Elder rule: the component born lower (shorter branch) dies here.
+        if (birth[static_cast<size_t>(ru)] < birth[static_cast<size_t>(rv)]) std::swap(ru, rv);
+        // ru survives; rv dies unless rv is just v's fresh singleton.
+        const bool fresh = rv == v && comp_members[static_cast<size_t>(rv)].size() == 1;
+        if (!fresh) {
+          const float persistence = birth[static_cast<size_t>(rv)] - dist[static_cast<size_t>(v)];
+          auto& dying = comp_members[static_cast<size_t>(rv)];
+          if (persistence >= min_persistence && static_cast<int>(dying.size()) >= min_samples) {
+            // A branch: its samples that still carry the cluster's label get a new one.
+            const int lab = next_label++;
+            for (int i : dying)
+              if (out[static_cast<size_t>(i)] == c) out[static_cast<size_t>(i)] = lab;
+          }
+        }
+        uf[static_cast<size_t>(rv)] = ru;
+        auto& dst = comp_members[static_cast<size_t>(ru)];
+        auto& src = comp_members[static_cast<size_t>(rv)];
+        dst.insert(dst.end(), src.begin(), src.end());
+        src.clear();
+      }
+    }
+  }
+  compact_labels(out);
+  return out;
+}
+
 ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph& local, const std::vector<int>& clusters,
-                                     const ConvexityMergeOptions& o) {
+                                     const ConvexityMergeOptions& o, const RayScene* scene) {
   ConvexityMergeResult r;
   r.cluster = clusters;
   const int n = local.num_nodes;
@@ -113,8 +237,15 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   std::vector<std::vector<int>> members(static_cast<size_t>(L));
   for (int i = 0; i < n; ++i) members[static_cast<size_t>(r.cluster[static_cast<size_t>(i)])].push_back(i);
   std::vector<double> conc(static_cast<size_t>(L)), sdf_sum(static_cast<size_t>(L), 0.0);
+  // Per cluster: its even subsample, and the vertices of that subsample's hull (the hull of a
+  // union of subsamples is the hull of the union of their hull vertices: a few dozen points).
+  std::vector<std::vector<int>> sub(static_cast<size_t>(L)), hull_vertices(static_cast<size_t>(L));
+  auto refresh = [&](int c) {
+    sub[static_cast<size_t>(c)] = subsample(members[static_cast<size_t>(c)], o.max_hull_points);
+    conc[static_cast<size_t>(c)] = concavity_of(P, sub[static_cast<size_t>(c)], N, nullptr, &hull_vertices[static_cast<size_t>(c)]);
+  };
   for (int c = 0; c < L; ++c) {
-    conc[static_cast<size_t>(c)] = cluster_concavity(P, members[static_cast<size_t>(c)], o.max_hull_points, N);
+    refresh(c);
     if (has_sdf)
       for (int i : members[static_cast<size_t>(c)]) sdf_sum[static_cast<size_t>(c)] += samples.sdf[static_cast<size_t>(i)];
   }
@@ -128,13 +259,93 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   }
   const KnnIndex index(P);
   std::vector<int> owner = r.cluster;  // current cluster of each sample
+  // Chord test (Kaick et al. 2014's line of sight, on the surface samples): the chord p-q lies
+  // inside the solid when it leaves p and enters q against their outward normals and crosses no
+  // face in between.
+  const bool can_chord = scene != nullptr && o.visibility_weight > 0 && samples.N.rows() == n &&
+                         static_cast<int>(samples.face.size()) == n;
+  auto chord_outside = [&](int p, int q) {
+    const Vec3 a = P.row(p), b = P.row(q);
+    const Vec3 d = b - a;
+    const float len = d.norm();
+    if (len < 1e-6f) return false;
+    const Vec3 u = d / len;
+    if (u.dot(samples.N.row(p).transpose()) > -0.05f || u.dot(samples.N.row(q).transpose()) < 0.05f) return true;
+    Ray ray;
+    ray.origin = a;
+    ray.dir = u;
+    ray.tnear = 1e-4f;
+    ray.tfar = len * (1.0f - 1e-3f) - 1e-4f;
+    ray.ignore_face = samples.face[static_cast<size_t>(p)];
+    return ray.tfar > ray.tnear && scene->occluded(ray);
+  };
+  auto outside_share = [&](const std::vector<int>& X, const std::vector<int>& Y, int trials, std::uint64_t seed) {
+    if (X.empty() || Y.empty() || trials <= 0) return 0.0;
+    std::uint64_t st = seed * 6364136223846793005ull + 1442695040888963407ull;
+    auto next = [&]() {
+      st = st * 6364136223846793005ull + 1442695040888963407ull;
+      return static_cast<size_t>(st >> 33);
+    };
+    int out = 0, cnt = 0;
+    for (int t = 0; t < trials; ++t) {
+      const int p = X[next() % X.size()], q = Y[next() % Y.size()];
+      if (p == q) continue;
+      ++cnt;
+      out += chord_outside(p, q);
+    }
+    return cnt ? static_cast<double>(out) / cnt : 0.0;
+  };
+  // Concavity gained by a union over the size-weighted mean of its parts (what it would be if
+  // joining added no concavity).
+  auto wmean = [](double ca, size_t na, double cb, size_t nb) {
+    return (ca * static_cast<double>(na) + cb * static_cast<double>(nb)) / static_cast<double>(std::max<size_t>(1, na + nb));
+  };
+  std::vector<int> stamp(static_cast<size_t>(n), -1);
+  int stamp_id = 0;
+  const bool debug = std::getenv("INSPIRE_SEG_DEBUG") != nullptr;
+  // Every term is >= 0, so a partial sum at or above the threshold settles "no merge" (exactly:
+  // a pair's cost only changes when one of its clusters does, and then it is recomputed).
+  // Terms go cheapest first.
   auto pair_cost = [&](int a, int b, const std::vector<CrossEdge>& edges) {
-    // Crease share.
-    int creased = 0;
-    for (const auto& e : edges) creased += e.bend > o.crease_bend;
-    const double crease = static_cast<double>(creased) / static_cast<double>(edges.size());
-    // Junction: samples of A u B near the boundary.
+    const auto& ma = members[static_cast<size_t>(a)];
+    const auto& mb = members[static_cast<size_t>(b)];
+    double acc = 0;
+    double sdf_term = 0, crease = 0, global = 0, gvis = 0, junction = 0, vis = 0;
+    if (has_sdf && o.sdf_weight > 0) {
+      const double sa = sdf_sum[static_cast<size_t>(a)] / static_cast<double>(ma.size());
+      const double sb = sdf_sum[static_cast<size_t>(b)] / static_cast<double>(mb.size());
+      sdf_term = std::abs(std::log((sa + 1e-3) / (sb + 1e-3)));
+      acc += o.sdf_weight * sdf_term;
+    }
+    if (o.crease_weight > 0) {
+      int creased = 0;
+      for (const auto& e : edges) creased += e.bend > o.crease_bend;
+      crease = static_cast<double>(creased) / static_cast<double>(edges.size());
+      acc += o.crease_weight * crease;
+    }
+    if (acc >= o.threshold && !debug) return acc;
+    if (o.global_weight > 0) {
+      std::vector<int> u = sub[static_cast<size_t>(a)];
+      u.insert(u.end(), sub[static_cast<size_t>(b)].begin(), sub[static_cast<size_t>(b)].end());
+      std::vector<int> hv = hull_vertices[static_cast<size_t>(a)];
+      hv.insert(hv.end(), hull_vertices[static_cast<size_t>(b)].begin(), hull_vertices[static_cast<size_t>(b)].end());
+      global = concavity_of(P, u, N, &hv) -
+               (o.use_max ? std::max(conc[static_cast<size_t>(a)], conc[static_cast<size_t>(b)])
+                          : wmean(conc[static_cast<size_t>(a)], ma.size(), conc[static_cast<size_t>(b)], mb.size()));
+      acc += o.global_weight * std::max(0.0, global);
+    }
+    if (acc >= o.threshold && !debug) return acc;
+    const std::uint64_t seed = (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b) ^ (ma.size() << 16) ^ mb.size();
+    if (can_chord && o.global_visibility_weight > 0) {
+      const double gb = outside_share(ma, mb, o.chords, seed + 3);
+      const double gw = 0.5 * (outside_share(ma, ma, o.chords / 2, seed + 4) + outside_share(mb, mb, o.chords / 2, seed + 5));
+      gvis = gb - gw;
+      acc += o.global_visibility_weight * std::max(0.0, gvis);
+    }
+    if (acc >= o.threshold && !debug) return acc;
+    // Junction: samples of A u B within junction_radius of the common boundary.
     std::vector<int> bnd;
+    bnd.reserve(2 * edges.size());
     for (const auto& e : edges) {
       bnd.push_back(e.a);
       bnd.push_back(e.b);
@@ -142,49 +353,36 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
     std::sort(bnd.begin(), bnd.end());
     bnd.erase(std::unique(bnd.begin(), bnd.end()), bnd.end());
     bnd = subsample(bnd, 48);
-    std::vector<char> mark(static_cast<size_t>(n), 0);
+    ++stamp_id;
     std::vector<int> ja, jb;
-    for (int s : bnd) {
-      for (const KnnHit& h : index.radius(P.row(s).data(), o.junction_radius)) {
+    for (int smp : bnd) {
+      for (const KnnHit& h : index.radius(P.row(smp).data(), o.junction_radius, false)) {
         const int c = owner[static_cast<size_t>(h.index)];
-        if ((c != a && c != b) || mark[static_cast<size_t>(h.index)]) continue;
-        mark[static_cast<size_t>(h.index)] = 1;
+        if ((c != a && c != b) || stamp[static_cast<size_t>(h.index)] == stamp_id) continue;
+        stamp[static_cast<size_t>(h.index)] = stamp_id;
         (c == a ? ja : jb).push_back(h.index);
       }
     }
-    std::vector<int> ju = ja;
-    ju.insert(ju.end(), jb.begin(), jb.end());
-    // Concavity gained by the union over the size-weighted mean of its parts (what it would be
-    // if joining added no concavity).
-    auto wmean = [](double ca, size_t na, double cb, size_t nb) {
-      return (ca * static_cast<double>(na) + cb * static_cast<double>(nb)) / static_cast<double>(std::max<size_t>(1, na + nb));
-    };
-    const double junction = cluster_concavity(P, ju, o.max_hull_points, N) -
-                            (o.use_max ? std::max(cluster_concavity(P, ja, o.max_hull_points, N), cluster_concavity(P, jb, o.max_hull_points, N))
-                                       : wmean(cluster_concavity(P, ja, o.max_hull_points, N), ja.size(),
-                                               cluster_concavity(P, jb, o.max_hull_points, N), jb.size()));
-    // Global concavity gain.
-    std::vector<int> u = subsample(members[static_cast<size_t>(a)], o.max_hull_points);
-    const std::vector<int> ub = subsample(members[static_cast<size_t>(b)], o.max_hull_points);
-    u.insert(u.end(), ub.begin(), ub.end());
-    const double global = concavity_of(P, subsample(u, o.max_hull_points), N) -
-                          (o.use_max ? std::max(conc[static_cast<size_t>(a)], conc[static_cast<size_t>(b)])
-                                     : wmean(conc[static_cast<size_t>(a)], members[static_cast<size_t>(a)].size(),
-                                             conc[static_cast<size_t>(b)], members[static_cast<size_t>(b)].size()));
-    double sdf_term = 0;
-    if (has_sdf) {
-      const double ma = sdf_sum[static_cast<size_t>(a)] / static_cast<double>(members[static_cast<size_t>(a)].size());
-      const double mb = sdf_sum[static_cast<size_t>(b)] / static_cast<double>(members[static_cast<size_t>(b)].size());
-      sdf_term = std::abs(std::log((ma + 1e-3) / (mb + 1e-3)));
+    std::sort(ja.begin(), ja.end());  // deterministic subsampling whatever the tree's visit order
+    std::sort(jb.begin(), jb.end());
+    if (o.junction_weight > 0) {
+      std::vector<int> ju = ja;
+      ju.insert(ju.end(), jb.begin(), jb.end());
+      const double ca = cluster_concavity(P, ja, o.max_hull_points, N), cb = cluster_concavity(P, jb, o.max_hull_points, N);
+      junction = cluster_concavity(P, ju, o.max_hull_points, N) - (o.use_max ? std::max(ca, cb) : wmean(ca, ja.size(), cb, jb.size()));
+      acc += o.junction_weight * std::max(0.0, junction);
     }
-    if (std::getenv("SEG_DEBUG"))
-      std::fprintf(stderr, "pair %d(%zu) %d(%zu) edges %zu crease %.2f junction %.5f global %.5f sdf %.2f -> %.2f\n", a,
-                   members[static_cast<size_t>(a)].size(), b, members[static_cast<size_t>(b)].size(), edges.size(), crease, junction,
-                   global, sdf_term,
-                   o.junction_weight * std::max(0.0, junction) + o.crease_weight * crease + o.global_weight * std::max(0.0, global) +
-                       o.sdf_weight * sdf_term);
-    return o.junction_weight * std::max(0.0, junction) + o.crease_weight * crease + o.global_weight * std::max(0.0, global) +
-           o.sdf_weight * sdf_term;
+    if (acc >= o.threshold && !debug) return acc;
+    if (can_chord) {
+      const double between = outside_share(ja, jb, o.chords, seed);
+      const double within = 0.5 * (outside_share(ja, ja, o.chords / 2, seed + 1) + outside_share(jb, jb, o.chords / 2, seed + 2));
+      vis = between - within;
+      acc += o.visibility_weight * std::max(0.0, vis);
+    }
+    if (debug)
+      std::fprintf(stderr, "pair %d(%zu) %d(%zu) edges %zu vis %.2f gvis %.2f crease %.2f junction %.5f global %.5f sdf %.2f -> %.2f\n", a,
+                   ma.size(), b, mb.size(), edges.size(), vis, gvis, crease, junction, global, sdf_term, acc);
+    return acc;
   };
   std::map<std::pair<int, int>, double> cost;
   for (const auto& [key, edges] : cross)
@@ -193,7 +391,7 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   while (!cost.empty()) {
     const auto best = std::min_element(cost.begin(), cost.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
     if (best->second >= o.threshold) break;
-    if (std::getenv("SEG_DEBUG")) std::fprintf(stderr, "MERGE %d %d cost %.2f\n", best->first.first, best->first.second, best->second);
+    if (debug) std::fprintf(stderr, "MERGE %d %d cost %.2f\n", best->first.first, best->first.second, best->second);
     const int a = best->first.first, b = best->first.second;  // merge b into a (a < b)
     ++r.merges;
     for (int i : members[static_cast<size_t>(b)]) owner[static_cast<size_t>(i)] = a;
@@ -201,7 +399,7 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
                                            members[static_cast<size_t>(b)].end());
     members[static_cast<size_t>(b)].clear();
     sdf_sum[static_cast<size_t>(a)] += sdf_sum[static_cast<size_t>(b)];
-    conc[static_cast<size_t>(a)] = cluster_concavity(P, members[static_cast<size_t>(a)], o.max_hull_points, N);
+    refresh(a);
     std::map<std::pair<int, int>, std::vector<CrossEdge>> next;
     for (auto& [key, edges] : cross) {
       int x = key.first == b ? a : key.first, y = key.second == b ? a : key.second;

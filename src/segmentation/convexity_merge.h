@@ -17,23 +17,27 @@
 #include <vector>
 
 #include "core/mesh.h"
+#include "geometry/ray_scene.h"
 #include "segmentation/sample_graph.h"
 
 namespace inspire {
 
 struct ConvexityMergeOptions {
   float threshold = 3.5f;            // merge while the best pair's cost is below this
-  float junction_weight = 490.0f;    // cost per unit of junction concavity (unit-cube lengths)
-  float crease_weight = 1.15f;       // cost per unit of crease share (0..1)
-  float global_weight = 200.0f;      // cost per unit of global concavity gain (unit-cube lengths)
-  float sdf_weight = 1.2f;           // cost per unit of |log(mean SDF of A / mean SDF of B)|
+  float visibility_weight = 6.1f;    // cost per unit of chord-visibility loss (0..1); needs a scene
+  float global_visibility_weight = 3.0f;  // the same over whole clusters (not only the junction)
+  float junction_weight = 410.0f;    // cost per unit of junction concavity (unit-cube lengths)
+  float crease_weight = 0.0f;        // cost per unit of crease share (0..1)
+  float global_weight = 295.0f;      // cost per unit of global concavity gain (unit-cube lengths)
+  float sdf_weight = 0.84f;          // cost per unit of |log(mean SDF of A / mean SDF of B)|
+  int chords = 64;                   // chords tested between two clusters (half as many within each)
   float junction_radius = 0.08f;     // neighbourhood of the common boundary (unit cube)
   float crease_bend = 0.1f;          // an edge folds concavely when its bend exceeds this
   bool facing = true;                // count only depths facing the hull (thin shells are not dents)
   bool use_max = false;              // compare the union with max(parts) (paper) instead of their weighted mean
   int min_cluster_samples = 8;       // clusters smaller than this first join their best-linked neighbour
   int min_shared_edges = 2;          // clusters are adjacent when joined by at least this many local edges
-  int max_hull_points = 400;         // point sets are subsampled (evenly, deterministic) for hulls
+  int max_hull_points = 250;         // point sets are subsampled (evenly, deterministic) for hulls
 };
 
 struct ConvexityMergeResult {
@@ -59,9 +63,20 @@ int absorb_small_clusters(const SampleGraph& graph, std::vector<int>& labels, in
 // best-linked neighbour. Returns the new labels (0..L-1).
 std::vector<int> split_at_creases(const SampleGraph& local, const std::vector<int>& clusters, float max_bend, int min_samples);
 
+// Branch split for uniform-thickness branching clusters (a plier's handles and jaws, which
+// neither SDF nor creases separate): within each cluster, geodesic distance (over `local`) from
+// the cluster's geodesic centre; the split tree of its superlevel sets (elder rule) gives one
+// branch per protrusion, and every branch of persistence >= min_persistence (unit-cube length)
+// and >= min_samples samples becomes a cluster of its own. Spurious splits (a tube cut at its
+// middle) are left to the convexity merge to rejoin. Returns new labels (0..L-1).
+std::vector<int> split_branches(const SampleGraph& local, const std::vector<int>& clusters, float min_persistence,
+                                int min_samples);
+
 // Precondition: `local` is a short-range graph over samples.P (e.g. 10 mutual neighbours, no
 // SDF) whose edges carry bends (outward samples.N); `clusters` has one id per sample (any ints).
+// `scene` (of the mesh the samples lie on, same coordinates) enables the chord-visibility term;
+// null skips it.
 ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph& local, const std::vector<int>& clusters,
-                                     const ConvexityMergeOptions& options = {});
+                                     const ConvexityMergeOptions& options = {}, const RayScene* scene = nullptr);
 
 }  // namespace inspire

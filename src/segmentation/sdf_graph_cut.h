@@ -14,7 +14,7 @@
 namespace inspire {
 
 struct SdfGraphCutOptions {
-  int levels = 5;            // GMM components (Shapira et al.: 5)
+  int levels = 7;            // GMM components (Shapira et al.: 5; 7 measured better here, see segment_mesh.h)
   float log_alpha = 4.0f;    // SDF normalization log(1 + alpha x) / log(1 + alpha) (Shapira et al.: 4)
   float smoothness = 0.25f;  // lambda: weight of the Potts term relative to the data term (per edge)
   float sdf_sigma = 0.1f;    // edges whose normalized-SDF jump exceeds ~sigma are cheap to cut

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <string>
 
@@ -104,7 +105,11 @@ SegmentationResult segment_mesh(const Mesh& mesh_in, const SampleSet& samples_in
     std::vector<int> clusters = cut.cluster;
     if (options.crease_split_bend <= 2.0f)
       clusters = split_at_creases(local, clusters, options.crease_split_bend, options.merge.min_cluster_samples);
-    const ConvexityMergeResult merged = convexity_merge(s, local, clusters, options.merge);
+    std::unique_ptr<RayScene> scene;
+    if (options.merge.visibility_weight > 0) scene = std::make_unique<RayScene>(mesh);
+    if (options.branch_persistence > 0)
+      clusters = split_branches(local, clusters, options.branch_persistence, options.merge.min_cluster_samples);
+    const ConvexityMergeResult merged = convexity_merge(s, local, clusters, options.merge, scene.get());
     labels = merged.cluster;
     res.clusters_after_merge = merged.num_clusters;
     const int min_samples = std::max(2, static_cast<int>(std::ceil(options.min_segment_fraction * n)));

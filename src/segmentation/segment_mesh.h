@@ -24,7 +24,10 @@ struct SegmentationOptions {
   // Clusters of the cut are first split where local edges fold concavely beyond this bend (the
   // ACD half of the paper's SDF + ACD combination); > 2 disables the split.
   float crease_split_bend = 0.08f;
-  int normal_smoothing = 10;     // normals averaged over this many neighbours before bends (0: off)
+  // Clusters are also split into geodesic branches (protrusions) of at least this persistence
+  // (unit cube; <= 0 disables), for branching tubes of one thickness.
+  float branch_persistence = 0.1f;
+  int normal_smoothing = 0;      // normals averaged over this many neighbours before bends (0: off)
   ConvexityMergeOptions merge;   // convexity test of the merge step
   bool use_symmetry = true;      // detect a global reflective plane and respect it
   SymmetryOptions symmetry;
@@ -32,7 +35,7 @@ struct SegmentationOptions {
   FaceTransferOptions transfer;  // face vote, boundary regularization, slivers
   // Clusters holding less than this share of the samples join their best-linked neighbour
   // before labels go to faces (tiny segments cost Rand index and help no suggestion).
-  float min_segment_fraction = 0.01f;
+  float min_segment_fraction = 0.005f;
 };
 
 struct SegmentStats {

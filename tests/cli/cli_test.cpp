@@ -1,5 +1,6 @@
 // End-to-end tests of the `inspire` binary: exit codes, one-line errors, and that a
 // library survives every bad input.
+#include <unistd.h>
 #include <gtest/gtest.h>
 
 #include <array>
@@ -23,7 +24,8 @@ struct RunResult {
 // Runs the inspire binary with `args` (a shell-quoted string), capturing stdout and stderr.
 RunResult run_inspire(const std::string& args) {
   static int counter = 0;
-  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test";
+  // One folder per process: ctest runs each test in its own process, in parallel.
+  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test" / ("run" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
   const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");

@@ -51,20 +51,48 @@ Mesh box() { return make_box(kCentre - 0.5f * kExt, kCentre + 0.5f * kExt); }
 
 double level_sum(const std::vector<float>& v) { return std::accumulate(v.begin(), v.end(), 0.0); }
 
+// Mass of channel c of level l (channels stored one after the other).
+double channel_mass(const HistogramPyramid& p, int l, int c) {
+  const int res = p.base_bins >> l;
+  const size_t n = histogram_level_size(p.layout, res);
+  const auto& v = p.levels[static_cast<size_t>(l)];
+  return std::accumulate(v.begin() + static_cast<std::ptrdiff_t>(c * n), v.begin() + static_cast<std::ptrdiff_t>((c + 1) * n), 0.0);
+}
+
 TEST(D3, ShapeOfTheResult) {
   SampleSet s = sample(box(), 1, 500);
   box_sdf(s, Eigen::Matrix3f::Identity(), kExt);
-  const D3Result r = compute_d3(s);
+  // The paper's D3: one channel, distances over the unit-cube diagonal.
+  const D3Result r = compute_d3(s, d3_paper_options());
   EXPECT_EQ(r.pairs, 500LL * 499 / 2);
   EXPECT_FLOAT_EQ(r.max_distance, std::sqrt(3.0f));
   ASSERT_EQ(r.pyramid.layout, HistogramLayout::kSymmetricCube);
   ASSERT_EQ(r.pyramid.base_bins, 32);
+  ASSERT_EQ(r.pyramid.channels, 1);
   ASSERT_EQ(r.pyramid.num_levels(), 6);
   for (int l = 0; l < 6; ++l) {
     const int res = 32 >> l;
     ASSERT_EQ(r.pyramid.levels[static_cast<size_t>(l)].size(), static_cast<size_t>(res * res * (res + 1) / 2));
     EXPECT_NEAR(level_sum(r.pyramid.levels[static_cast<size_t>(l)]), 1.0, 1e-4);
     for (float v : r.pyramid.levels[static_cast<size_t>(l)]) ASSERT_GE(v, 0.0f);
+  }
+  // The defaults: three 16^3 channels of equal weight, each holding a third of every level;
+  // the own largest pair distance (below the box diagonal, above 95% of it).
+  const D3Options o;
+  ASSERT_EQ(o.channels.size(), 3u);
+  const D3Result d = compute_d3(s);
+  EXPECT_EQ(d.pairs, 500LL * 499 / 2);
+  EXPECT_LE(d.max_distance, kExt.norm() + 1e-4f);
+  EXPECT_GT(d.max_distance, 0.95f * kExt.norm());
+  ASSERT_EQ(d.pyramid.base_bins, 16);
+  ASSERT_EQ(d.pyramid.channels, 3);
+  ASSERT_EQ(d.pyramid.num_levels(), 5);
+  for (int l = 0; l < 5; ++l) {
+    const int res = 16 >> l;
+    ASSERT_EQ(d.pyramid.levels[static_cast<size_t>(l)].size(), static_cast<size_t>(3 * res * res * (res + 1) / 2));
+    EXPECT_NEAR(level_sum(d.pyramid.levels[static_cast<size_t>(l)]), 1.0, 1e-4);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(channel_mass(d.pyramid, l, c), 1.0 / 3, 1e-4) << l << " " << c;
+    for (float v : d.pyramid.levels[static_cast<size_t>(l)]) ASSERT_GE(v, 0.0f);
   }
 }
 
@@ -107,11 +135,11 @@ TEST(D3, MatchesBruteForceSplatting) {
     s.sdf[static_cast<size_t>(i)] = 0.1f + 0.5f * u(rng) * u(rng);
   }
   const HistogramPyramid ref = make_pyramid(HistogramLayout::kSymmetricCube, 32, brute_force_level0(s, 32, std::sqrt(3.0f)));
-  D3Options fine;
+  D3Options fine = d3_paper_options();
   fine.sdf_subbins = 16;
   fine.distance_subbins = 16;
   const HistogramPyramid a = compute_d3(s, fine).pyramid;
-  const HistogramPyramid b = compute_d3(s).pyramid;  // default 4 sub-bins
+  const HistogramPyramid b = compute_d3(s, d3_paper_options()).pyramid;  // default 4 sub-bins
   double l1a = 0, l1b = 0;
   for (size_t k = 0; k < ref.levels[0].size(); ++k) {
     l1a += std::abs(a.levels[0][k] - ref.levels[0][k]);
@@ -218,8 +246,11 @@ TEST(D3, DistanceNormalizations) {
   EXPECT_LE(ra.max_distance, kExt.norm() + 1e-4f);
   EXPECT_GT(ra.max_distance, 0.95f * kExt.norm());
   EXPECT_GT(pyramid_similarity(ra.pyramid, rb.pyramid), 0.995f);  // scale invariant
-  const float cube = pyramid_similarity(compute_d3(s).pyramid, compute_d3(half).pyramid);
-  EXPECT_LT(cube, 0.8f);  // unit-cube diagonal: scale matters
+  const D3Options paper = d3_paper_options();
+  const float cube = pyramid_similarity(compute_d3(s, paper).pyramid, compute_d3(half, paper).pyramid);
+  EXPECT_LT(cube, 0.8f);  // unit-cube diagonal (paper): scale matters
+  // Every default channel is scale invariant (kMaxPairwise, relative SDF, centrality ratio).
+  EXPECT_GT(pyramid_similarity(compute_d3(s).pyramid, compute_d3(half).pyramid), 0.995f);
   D3Options bbox;
   bbox.distance_normalization = DistanceNormalization::kBoundingBoxDiagonal;
   EXPECT_NEAR(compute_d3(s, bbox).max_distance, kExt.norm(), 0.02f);
@@ -234,11 +265,15 @@ TEST(D3, DistanceNormalizations) {
 TEST(D3, OtherResolutions) {
   SampleSet s = sample(box(), 8, 400);
   box_sdf(s, Eigen::Matrix3f::Identity(), kExt);
-  D3Options o;
-  o.bins = 16;
-  const D3Result r = compute_d3(s, o);
-  EXPECT_EQ(r.pyramid.num_levels(), 5);
-  EXPECT_NEAR(level_sum(r.pyramid.levels[0]), 1.0, 1e-4);
+  for (int bins : {8, 64}) {
+    D3Options o;
+    o.bins = bins;
+    const D3Result r = compute_d3(s, o);
+    EXPECT_EQ(r.pyramid.base_bins, bins);
+    EXPECT_EQ(r.pyramid.num_levels(), bins == 8 ? 4 : 7);
+    EXPECT_EQ(r.pyramid.levels[0].size(), 3 * histogram_level_size(HistogramLayout::kSymmetricCube, bins));
+    EXPECT_NEAR(level_sum(r.pyramid.levels[0]), 1.0, 1e-4);
+  }
   // SDF values slightly outside [0, 1] are clamped, not rejected.
   s.sdf[0] = 1.2f;
   s.sdf[1] = -0.1f;
@@ -273,6 +308,133 @@ TEST(D3, BadInputThrows) {
   o = {};
   o.splat_radius = 9;
   EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.channels.clear();
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o.channels.assign(9, D3Channel{});
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.channels[1].weight = 0;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.channels[0].pair_weight_exponent = NAN;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.channels[2].descriptor = static_cast<D3Descriptor>(77);
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.pair_weight_floor = 0;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.log_alpha = -1;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.log_range_percentile = 0.5f;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  o = {};
+  o.centrality_scale = 0;
+  EXPECT_THROW(compute_d3(s, o), InputError);
+  EXPECT_THROW(d3_descriptor_values(one, D3Descriptor::kCentrality), InputError);
+}
+
+// Each channel of a multi-channel D3 is exactly the single-channel D3 of its descriptor,
+// scaled to its share of the weights.
+TEST(D3, ChannelsAreTheSingleChannelHistograms) {
+  SampleSet s = sample(box(), 10, 800);
+  box_sdf(s, Eigen::Matrix3f::Identity(), kExt);
+  D3Options o;
+  o.channels = {{D3Descriptor::kSdf, 1.0f, -1.0f}, {D3Descriptor::kSdfLogRange, 2.0f, 0.0f}, {D3Descriptor::kCentrality, 1.0f, 0.0f}};
+  const HistogramPyramid all = compute_d3(s, o).pyramid;
+  ASSERT_EQ(all.channels, 3);
+  const double share[3] = {0.25, 0.5, 0.25};
+  for (int c = 0; c < 3; ++c) {
+    D3Options one = o;
+    one.channels = {o.channels[static_cast<size_t>(c)]};
+    const HistogramPyramid single = compute_d3(s, one).pyramid;
+    ASSERT_EQ(single.channels, 1);
+    for (int l = 0; l < all.num_levels(); ++l) {
+      const size_t n = single.levels[static_cast<size_t>(l)].size();
+      EXPECT_NEAR(channel_mass(all, l, c), share[c], 1e-4);
+      double err = 0;
+      for (size_t k = 0; k < n; ++k)
+        err = std::max(err, std::abs(all.levels[static_cast<size_t>(l)][c * n + k] - share[c] * single.levels[static_cast<size_t>(l)][k]));
+      EXPECT_LT(err, 1e-6) << "channel " << c << " level " << l;
+    }
+  }
+  // The paper's channel alone, unweighted, is the paper's D3 up to the distance divisor.
+  D3Options p = d3_paper_options();
+  p.distance_normalization = DistanceNormalization::kMaxPairwise;
+  D3Options q = p;
+  q.channels = {{D3Descriptor::kSdf, 5.0f, 0.0f}};
+  EXPECT_GT(pyramid_similarity(compute_d3(s, p).pyramid, compute_d3(s, q).pyramid), 0.99999f);
+}
+
+TEST(D3, DescriptorValues) {
+  SampleSet s = sample(box(), 11, 1000);
+  box_sdf(s, Eigen::Matrix3f::Identity(), kExt);
+  D3Options o;
+  const std::vector<float> sdf = d3_descriptor_values(s, D3Descriptor::kSdf, o);
+  for (int i = 0; i < s.size(); ++i) EXPECT_FLOAT_EQ(sdf[static_cast<size_t>(i)], s.sdf[static_cast<size_t>(i)]);
+  // Log range: in [0, 1], monotone in the SDF, reaching 0 and 1 (min / max with percentile 0),
+  // and unchanged when every SDF value is scaled (relative thickness).
+  o.log_range_percentile = 0;
+  const std::vector<float> lr = d3_descriptor_values(s, D3Descriptor::kSdfLogRange, o);
+  SampleSet thin = s;
+  for (float& v : thin.sdf) v *= 0.5f;
+  const std::vector<float> lr_thin = d3_descriptor_values(thin, D3Descriptor::kSdfLogRange, o);
+  float lo = 1, hi = 0;
+  for (int i = 0; i < s.size(); ++i) {
+    const size_t a = static_cast<size_t>(i);
+    EXPECT_GE(lr[a], 0.0f);
+    EXPECT_LE(lr[a], 1.0f);
+    EXPECT_NEAR(lr[a], lr_thin[a], 1e-5);
+    lo = std::min(lo, lr[a]);
+    hi = std::max(hi, lr[a]);
+    const size_t b = static_cast<size_t>((i * 7 + 3) % s.size());
+    if (s.sdf[a] < s.sdf[b]) {
+      EXPECT_LE(lr[a], lr[b]);
+    }
+  }
+  EXPECT_FLOAT_EQ(lo, 0.0f);
+  EXPECT_FLOAT_EQ(hi, 1.0f);
+  // Constant SDF: no range, every value 0 (no division by zero).
+  SampleSet flat = s;
+  flat.sdf.assign(flat.sdf.size(), 0.3f);
+  for (float v : d3_descriptor_values(flat, D3Descriptor::kSdfLogRange, o)) EXPECT_EQ(v, 0.0f);
+  // Centrality: averages to centrality_scale when nothing is clamped, higher at the box's
+  // corners than at the centres of its largest faces, and scale invariant.
+  const std::vector<float> ce = d3_descriptor_values(s, D3Descriptor::kCentrality, o);
+  EXPECT_NEAR(std::accumulate(ce.begin(), ce.end(), 0.0) / ce.size(), o.centrality_scale, 1e-3);
+  SampleSet half = s;
+  for (int i = 0; i < half.size(); ++i) half.P.row(i) = (0.5f * (s.P.row(i).transpose() - kCentre) + kCentre).transpose();
+  const std::vector<float> ce_half = d3_descriptor_values(half, D3Descriptor::kCentrality, o);
+  int corner = 0, middle = 0;
+  for (int i = 0; i < s.size(); ++i) {
+    EXPECT_NEAR(ce[static_cast<size_t>(i)], ce_half[static_cast<size_t>(i)], 1e-4);
+    const Vec3 r = (s.P.row(i).transpose() - kCentre).cwiseAbs().cwiseQuotient(0.5f * kExt);
+    if (r.minCoeff() > 0.8f) corner = i;                        // near a corner
+    if (r.x() < 0.1f && r.y() < 0.1f) middle = i;               // centre of a z face
+  }
+  EXPECT_GT(ce[static_cast<size_t>(corner)], ce[static_cast<size_t>(middle)] + 0.05f);
+}
+
+// Pair weights (max(x_i, f) max(x_j, f))^e: with e = -1 thin samples weigh more.
+TEST(D3, InverseThicknessPairWeighting) {
+  SampleSet s = sample(box(), 12, 1000);
+  s.sdf.resize(static_cast<size_t>(s.size()));
+  for (int i = 0; i < s.size(); ++i) s.sdf[static_cast<size_t>(i)] = i % 4 == 0 ? 0.8f : 0.1f;  // 1/4 thick
+  D3Options plain = d3_paper_options(), inverse = plain;
+  inverse.channels[0].pair_weight_exponent = -1;
+  const HistogramPyramid a = compute_d3(s, plain).pyramid, b = compute_d3(s, inverse).pyramid;
+  // Coarsest level with SDF resolution 2: row (0, 0) holds the thin-thin pairs (SDF < 0.5).
+  const int l = a.num_levels() - 2;  // res 2
+  const double thin_plain = a.levels[static_cast<size_t>(l)][0] + a.levels[static_cast<size_t>(l)][1];
+  const double thin_inverse = b.levels[static_cast<size_t>(l)][0] + b.levels[static_cast<size_t>(l)][1];
+  EXPECT_NEAR(thin_plain, 0.75 * 0.75, 0.02);
+  // Weights 1/0.1 vs 1/0.8 (at sub-bin centres): thin-thin pairs gain a factor of ~64 over
+  // thick-thick ones: 0.5625 * 64 / (0.5625 * 64 + 2 * 0.1875 * 8 + 0.0625) ~ 0.92.
+  EXPECT_GT(thin_inverse, 0.88);
+  EXPECT_LT(thin_inverse, 0.96);
 }
 
 }  // namespace

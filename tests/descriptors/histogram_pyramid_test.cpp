@@ -350,5 +350,128 @@ TEST(SignatureIndex, SparseRecordsScanExactly) {
   for (size_t i = 0; i < lib.size(); ++i) EXPECT_FLOAT_EQ(c[i], signature_similarity(lib[1], lib[i], coarse_only));
 }
 
+// ---- Channels --------------------------------------------------------------------------------
+
+// `shares.size()` random cube histograms of resolution res stored side by side, channel c of
+// mass shares[c] (shares sum to 1).
+std::vector<float> random_channels(int res, const std::vector<double>& shares, std::mt19937& rng,
+                                   std::vector<HistogramPyramid>* singles) {
+  std::vector<float> all;
+  for (double share : shares) {
+    const HistogramPyramid p = random_cube_pyramid(res, rng);
+    if (singles) singles->push_back(p);
+    for (float v : p.levels[0]) all.push_back(static_cast<float>(v * share));
+  }
+  return all;
+}
+
+TEST(HistogramPyramid, ChannelsCoarsenSeparately) {
+  std::mt19937 rng(21);
+  const std::vector<double> shares = {0.25, 0.75};
+  std::vector<HistogramPyramid> sa, sb;
+  const HistogramPyramid a = make_pyramid(HistogramLayout::kSymmetricCube, 16, random_channels(16, shares, rng, &sa), 2);
+  const HistogramPyramid b = make_pyramid(HistogramLayout::kSymmetricCube, 16, random_channels(16, shares, rng, &sb), 2);
+  ASSERT_EQ(a.channels, 2);
+  ASSERT_EQ(a.num_levels(), 5);
+  for (int l = 0; l < a.num_levels(); ++l) {
+    const size_t n = histogram_level_size(HistogramLayout::kSymmetricCube, 16 >> l);
+    ASSERT_EQ(a.levels[static_cast<size_t>(l)].size(), 2 * n);
+    EXPECT_NEAR(sum(a.levels[static_cast<size_t>(l)]), 1.0, 1e-5);
+    for (int c = 0; c < 2; ++c)
+      for (size_t k = 0; k < n; ++k)
+        ASSERT_NEAR(a.levels[static_cast<size_t>(l)][c * n + k], shares[static_cast<size_t>(c)] * sa[static_cast<size_t>(c)].levels[static_cast<size_t>(l)][k], 1e-6)
+            << l << " " << c << " " << k;
+  }
+  // The intersection over both channels is the share-weighted mean of the channels' ones.
+  const double expect = 0.25 * pyramid_similarity(sa[0], sb[0]) + 0.75 * pyramid_similarity(sa[1], sb[1]);
+  EXPECT_NEAR(pyramid_similarity(a, b), expect, 1e-5);
+  // Sizes and channel counts are checked.
+  EXPECT_THROW(make_pyramid(HistogramLayout::kSymmetricCube, 16, random_channels(16, shares, rng, nullptr), 3), InputError);
+  EXPECT_THROW(make_pyramid(HistogramLayout::kLine, 8, std::vector<float>(8, 1), 0), InputError);
+  EXPECT_THROW(make_pyramid(HistogramLayout::kLine, 8, std::vector<float>(65 * 8, 1), 65), InputError);
+  const HistogramPyramid one = random_cube_pyramid(16, rng);
+  EXPECT_THROW(pyramid_similarity(a, one), InputError);
+}
+
+std::uint32_t test_fnv1a(const std::vector<std::uint8_t>& v) {
+  std::uint32_t h = 2166136261u;
+  for (std::uint8_t c : v) {
+    h ^= c;
+    h *= 16777619u;
+  }
+  return h;
+}
+
+TEST(Signature, ChannelsRoundTripAndVersion1Blobs) {
+  std::mt19937 rng(22);
+  const HistogramPyramid p =
+      make_pyramid(HistogramLayout::kSymmetricCube, 32, random_channels(32, {0.5, 0.3, 0.2}, rng, nullptr), 3);
+  const Signature s = Signature::quantize(p);
+  EXPECT_EQ(s.channels(), 3);
+  EXPECT_EQ(s.level_size(0), 3 * histogram_level_size(HistogramLayout::kSymmetricCube, 32));
+  const std::vector<std::uint8_t> blob = s.to_bytes();
+  const Signature t = Signature::from_bytes(blob);
+  EXPECT_EQ(t.channels(), 3);
+  ASSERT_TRUE(s.compatible(t));
+  for (size_t i = 0; i < s.padded_size(); ++i) ASSERT_EQ(s.data()[i], t.data()[i]);
+  EXPECT_FLOAT_EQ(signature_similarity(s, t), 1.0f);
+  const HistogramPyramid back = t.dequantize();
+  EXPECT_EQ(back.channels, 3);
+  EXPECT_GT(pyramid_similarity(back, p), 0.99f);  // quantization of ~1e-5 masses at 1.9e-6
+  const size_t n0 = histogram_level_size(HistogramLayout::kSymmetricCube, 32);
+  const double shares[3] = {0.5, 0.3, 0.2};
+  for (int c = 0; c < 3; ++c)  // the channels keep their shares
+    EXPECT_NEAR(std::accumulate(back.levels[0].begin() + static_cast<std::ptrdiff_t>(c * n0),
+                                back.levels[0].begin() + static_cast<std::ptrdiff_t>((c + 1) * n0), 0.0),
+                shares[c], 2e-3);
+  // A single-channel signature is not comparable with it.
+  const Signature single = Signature::quantize(random_cube_pyramid(32, rng));
+  EXPECT_FALSE(single.compatible(s));
+  EXPECT_THROW(signature_similarity(single, s), InputError);
+  // Version-1 blobs (no channel byte) still parse, as one channel.
+  std::vector<std::uint8_t> v2 = single.to_bytes();
+  ASSERT_EQ(v2[3], 2);
+  ASSERT_EQ(v2[6], 1);  // channel byte
+  std::vector<std::uint8_t> v1(v2.begin(), v2.begin() + 6);
+  v1[3] = 1;
+  v1.insert(v1.end(), v2.begin() + 7, v2.end() - 4);
+  const std::uint32_t h = test_fnv1a(v1);
+  for (int k = 0; k < 4; ++k) v1.push_back(static_cast<std::uint8_t>((h >> (8 * k)) & 0xFF));
+  const Signature old = Signature::from_bytes(v1);
+  EXPECT_EQ(old.channels(), 1);
+  ASSERT_TRUE(old.compatible(single));
+  EXPECT_FLOAT_EQ(signature_similarity(old, single), 1.0f);
+  // Version 3 and a zero channel count are refused.
+  std::vector<std::uint8_t> bad = v2;
+  bad[6] = 0;
+  bad.resize(bad.size() - 4);
+  std::uint32_t hb = test_fnv1a(bad);
+  for (int k = 0; k < 4; ++k) bad.push_back(static_cast<std::uint8_t>((hb >> (8 * k)) & 0xFF));
+  EXPECT_THROW(Signature::from_bytes(bad), InputError);
+  bad = v2;
+  bad[3] = 3;
+  bad.resize(bad.size() - 4);
+  hb = test_fnv1a(bad);
+  for (int k = 0; k < 4; ++k) bad.push_back(static_cast<std::uint8_t>((hb >> (8 * k)) & 0xFF));
+  EXPECT_THROW(Signature::from_bytes(bad), InputError);
+}
+
+TEST(SignatureIndex, MultiChannelScanExactly) {
+  std::mt19937 rng(23);
+  std::vector<Signature> lib;
+  for (int i = 0; i < 12; ++i)
+    lib.push_back(Signature::quantize(
+        make_pyramid(HistogramLayout::kSymmetricCube, 32, random_channels(32, {1.0 / 3, 1.0 / 3, 1.0 / 3}, rng, nullptr), 3)));
+  SignatureIndex index;
+  for (const Signature& s : lib) index.add(s);
+  EXPECT_THROW(index.add(Signature::quantize(random_cube_pyramid(32, rng))), InputError);  // 1 channel
+  index.commit();
+  for (size_t qi = 0; qi < lib.size(); qi += 3) {
+    const std::vector<float> s = index.scan(lib[qi]);
+    for (size_t i = 0; i < lib.size(); ++i) EXPECT_FLOAT_EQ(s[i], signature_similarity(lib[qi], lib[i])) << qi << " " << i;
+    EXPECT_NEAR(s[qi], 1.0f, 1e-6);
+  }
+}
+
 }  // namespace
 }  // namespace inspire

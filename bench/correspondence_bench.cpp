@@ -1,0 +1,177 @@
+// Benchmarks of the correspondence stage (BRIEF.md online step 4) on real LPSB shapes when the
+// unpacked library is found (INSPIRE_LPSB_DIR, else <build>/data/lpsb next to this binary),
+// else on synthetic shapes: local signatures of one shape, their decoding from the store, the
+// index build per query, one approximate query/model pair, and exact all-pairs.
+// Then prints the `inspire eval correspondence` figures on a few pairs (recall, error, speed-up).
+// Timings to read: the CPU column (single thread).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <random>
+
+#include "descriptors/local_signature.h"
+#include "descriptors/shape_diameter.h"
+#include "eval/correspondence_eval.h"
+#include "geometry/normalize.h"
+#include "io/load_mesh.h"
+#include "sampling/sample_surface.h"
+#include "search/correspondence.h"
+
+namespace fs = std::filesystem;
+using namespace inspire;
+
+namespace {
+
+fs::path g_exe_dir;
+
+std::optional<fs::path> lpsb_dir() {
+  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && fs::is_directory(e)) return fs::path(e);
+  for (const fs::path& p : {g_exe_dir / "data" / "lpsb", g_exe_dir / ".." / "build" / "data" / "lpsb"})
+    if (fs::is_directory(p / "Airplane")) return p;
+  return std::nullopt;
+}
+
+// A synthetic stand-in: a lumpy closed blob with an SDF that varies over it.
+SampleSet synthetic_samples(int n, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> g(0, 1);
+  SampleSet s;
+  s.P.resize(n, 3);
+  s.N.resize(n, 3);
+  s.face.assign(static_cast<size_t>(n), 0);
+  s.sdf.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    Vec3 d(g(rng), g(rng), g(rng));
+    d.normalize();
+    const float r = 0.3f + 0.1f * std::sin(5 * d.x()) * std::cos(3 * d.y());
+    s.P.row(i) = (Vec3(0.5f, 0.5f, 0.5f) + r * d).transpose();
+    s.N.row(i) = (i % 3 == 0 ? -d : d).transpose();  // a third of the faces flipped
+    s.sdf[static_cast<size_t>(i)] = 0.2f + 0.1f * d.z();
+  }
+  return s;
+}
+
+SampleSet real_samples(const fs::path& file, int n) {
+  Mesh mesh = load_mesh(file).mesh;
+  normalize_to_unit_cube(mesh);
+  SampleSurfaceOptions so;
+  so.count = n;
+  SampleSet s = sample_surface(mesh, so);
+  ShapeDiameterOptions sdo;
+  sdo.parallel = false;
+  compute_shape_diameter(mesh, s, sdo);
+  return s;
+}
+
+struct Fixture {
+  SampleSet query_samples, model_samples;
+  LocalSignatures query, model;
+  std::vector<std::uint8_t> model_blob;
+  bool real = false;
+};
+
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    Fixture x;
+    const auto dir = lpsb_dir();
+    if (dir && fs::exists(*dir / "Airplane" / "61.off") && fs::exists(*dir / "Airplane" / "62.off")) {
+      x.query_samples = real_samples(*dir / "Airplane" / "61.off", 3000);
+      x.model_samples = real_samples(*dir / "Airplane" / "62.off", 3000);
+      x.real = true;
+    } else {
+      x.query_samples = synthetic_samples(3000, 1);
+      x.model_samples = synthetic_samples(3000, 2);
+    }
+    LocalSignatureOptions lo;
+    lo.threads = 1;
+    x.query = compute_local_signatures(x.query_samples, lo).signatures;
+    x.model_blob = compute_local_signatures(x.model_samples, lo).signatures.to_bytes();
+    x.model = LocalSignatures::from_bytes(x.model_blob);
+    std::printf("correspondence_bench: %s shapes, 3000 samples each; stored local signatures %zu bytes per model\n",
+                x.real ? "LPSB Airplane/61 vs Airplane/62" : "synthetic", x.model_blob.size());
+    return x;
+  }();
+  return f;
+}
+
+void BM_LocalSignatures(benchmark::State& st) {
+  const Fixture& f = fixture();
+  LocalSignatureOptions lo;
+  lo.threads = 1;
+  for (auto _ : st) benchmark::DoNotOptimize(compute_local_signatures(f.query_samples, lo));
+}
+BENCHMARK(BM_LocalSignatures)->Unit(benchmark::kMillisecond);
+
+void BM_DecodeStored(benchmark::State& st) {
+  const Fixture& f = fixture();
+  for (auto _ : st) benchmark::DoNotOptimize(LocalSignatures::from_bytes(f.model_blob));
+  st.counters["bytes"] = static_cast<double>(f.model_blob.size());
+}
+BENCHMARK(BM_DecodeStored)->Unit(benchmark::kMillisecond);
+
+void BM_IndexBuild(benchmark::State& st) {
+  const Fixture& f = fixture();
+  for (auto _ : st) {
+    CorrespondenceIndex idx(f.query);
+    benchmark::DoNotOptimize(&idx);
+  }
+}
+BENCHMARK(BM_IndexBuild)->Unit(benchmark::kMillisecond);
+
+void BM_MatchApproximate(benchmark::State& st) {
+  const Fixture& f = fixture();
+  CorrespondenceIndexOptions io;
+  io.candidates = static_cast<int>(st.range(0));
+  const CorrespondenceIndex idx(f.query, io);
+  CorrespondenceStats total{};
+  for (auto _ : st) {
+    CorrespondenceStats s;
+    benchmark::DoNotOptimize(idx.match(f.model, &s));
+    total.project_ms += s.project_ms;
+    total.scan_ms += s.scan_ms;
+    total.rerank_ms += s.rerank_ms;
+  }
+  const double n = static_cast<double>(st.iterations());
+  st.counters["project_ms"] = total.project_ms / n;
+  st.counters["scan_ms"] = total.scan_ms / n;
+  st.counters["rerank_ms"] = total.rerank_ms / n;
+}
+BENCHMARK(BM_MatchApproximate)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+
+void BM_MatchExact(benchmark::State& st) {
+  const Fixture& f = fixture();
+  for (auto _ : st) benchmark::DoNotOptimize(correspondence_exact(f.model, f.query, 1));
+}
+BENCHMARK(BM_MatchExact)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void BM_PairSimilarity(benchmark::State& st) {
+  const Fixture& f = fixture();
+  int i = 0;
+  for (auto _ : st) {
+    benchmark::DoNotOptimize(correspondence(f.model, i % f.model.size(), f.query, (i * 7) % f.query.size()));
+    ++i;
+  }
+}
+BENCHMARK(BM_PairSimilarity)->Unit(benchmark::kNanosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  g_exe_dir = fs::absolute(fs::path(argv[0])).parent_path();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  if (const auto dir = lpsb_dir()) {
+    CorrespondenceEvalOptions eo;
+    eo.max_queries = 4;
+    eo.models_per_query = 2;
+    const CorrespondenceEvalResult r = evaluate_correspondence(*dir, eo);
+    std::cout << "eval correspondence (" << r.count << " LPSB pairs): " << to_json(r).dump() << "\n";
+  } else {
+    std::cout << "eval correspondence: LPSB data not found (set INSPIRE_LPSB_DIR); skipped\n";
+  }
+  return 0;
+}
