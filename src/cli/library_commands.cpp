@@ -64,6 +64,7 @@ struct SearchArgs {
   float lambda = 0.3f;
   bool json = false;
   bool d2 = false;
+  bool no_rerank = false;
 };
 
 int run_search(const SearchArgs& a) {
@@ -77,6 +78,7 @@ int run_search(const SearchArgs& a) {
   so.top = a.top;
   so.lambda = a.lambda;
   so.use_d2 = a.d2;
+  so.rerank = !a.no_rerank;
   const SearchResult r = index.search(q.d3, q.d2, so);
   if (a.json) {
     nlohmann::json hits = nlohmann::json::array();
@@ -126,6 +128,7 @@ void register_library_commands(CLI::App& app, Action& action) {
   search->add_option("--lambda", sa->lambda, "MMR diversity: 1 = plain ranking, 0 = most diverse (paper: 0.3)")
       ->check(CLI::Range(0.0, 1.0));
   search->add_flag("--d2", sa->d2, "Rank by the D2 baseline instead of D3");
+  search->add_flag("--no-rerank", sa->no_rerank, "Rank by raw D3 similarity (paper), without the neighbourhood re-ranking");
   search->add_flag("--json", sa->json, "Print JSON");
   search->callback([&action, sa] { action = [sa] { return run_search(*sa); }; });
 }

@@ -56,7 +56,7 @@ Analyzed analyze_folder(const fs::path& dir, const RetrievalEvalOptions& o, cons
     r.records.push_back(rec);
     r.d3.push_back(std::move(out[i]->d3));
     r.d2.push_back(std::move(out[i]->d2));
-    r.seconds.push_back(out[i]->seconds);
+    r.seconds.push_back(out[i]->cpu_seconds);
   }
   return r;
 }
@@ -85,7 +85,10 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
   secs.insert(secs.end(), qry.seconds.begin(), qry.seconds.end());
   res.index_s_per_model = secs.empty() ? 0 : std::accumulate(secs.begin(), secs.end(), 0.0) / static_cast<double>(secs.size());
 
+  const auto tg = std::chrono::steady_clock::now();
   const LibraryIndex index = LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2);
+  res.graph_build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tg).count();
+  res.reranked = o.rerank;
   std::map<std::string, int> class_size;
   for (const auto& r : lib.records) class_size[r.class_name]++;
 
@@ -98,15 +101,17 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
     picks = sub;
   }
 
-  RetrievalScores t3, t2;
+  RetrievalScores t3, t2, t3raw;
   std::map<std::string, RetrievalScores> per_class;
   double scan_ms_total = 0;
   for (std::size_t qi : picks) {
     const std::string& cls = queries.records[qi].class_name;
     const int relevant = class_size[cls] - (loo ? 1 : 0);
-    for (int which = 0; which < 2; ++which) {
+    // 0: D3 as searched (re-ranked unless disabled), 1: D2, 2: raw D3 (only when re-ranked).
+    for (int which = 0; which < (o.rerank ? 3 : 2); ++which) {
       const auto t0 = std::chrono::steady_clock::now();
-      const std::vector<float> sim = index.scan(which == 0 ? queries.d3[qi] : queries.d2[qi], which == 1);
+      const std::vector<float> sim = index.ranking_scores(which == 1 ? queries.d2[qi] : queries.d3[qi], which == 1,
+                                                          which == 0 && o.rerank, loo ? static_cast<int>(qi) : -1);
       if (which == 0) scan_ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       std::vector<int> order;
       for (int i = 0; i < index.size(); ++i)
@@ -119,13 +124,16 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
       if (which == 0) {
         accumulate(t3, s);
         accumulate(per_class[cls], s);
-      } else {
+      } else if (which == 1) {
         accumulate(t2, s);
+      } else {
+        accumulate(t3raw, s);
       }
     }
   }
   res.d3 = finish_mean(t3);
   res.d2 = finish_mean(t2);
+  res.d3_raw = o.rerank ? finish_mean(t3raw) : res.d3;
   res.scan_ms = picks.empty() ? 0 : scan_ms_total / static_cast<double>(picks.size());
   res.per_class = nlohmann::json::object();
   for (const auto& [cls, s] : per_class) {
@@ -150,6 +158,9 @@ nlohmann::json to_json(const RetrievalEvalResult& r) {
                       {"st", r.d3.st},
                       {"dcg", r.d3.dcg},
                       {"d2", {{"nn", r.d2.nn}, {"ft", r.d2.ft}, {"st", r.d2.st}, {"dcg", r.d2.dcg}}},
+                      {"d3_raw", {{"nn", r.d3_raw.nn}, {"ft", r.d3_raw.ft}, {"st", r.d3_raw.st}, {"dcg", r.d3_raw.dcg}}},
+                      {"reranked", r.reranked},
+                      {"graph_build_ms", r.graph_build_ms},
                       {"count", r.d3.count},
                       {"library_models", r.library_models},
                       {"failed", r.failed},

@@ -17,16 +17,22 @@ struct RetrievalEvalOptions {
   AnalyzeOptions analyze;  // per-model pipeline (same as indexing)
   int max_queries = 0;     // > 0: score only this many queries (every k-th, reproducible)
   int threads = 0;         // analysis threads (0 = all cores)
+  bool rerank = true;      // D3 figures from the neighbourhood re-ranking (LibraryIndex
+                           // search order); the raw D3 ranking is reported beside them
 };
 
 struct RetrievalEvalResult {
   RetrievalScores d3;             // nn ft st dcg of the D3 signature
-  RetrievalScores d2;             // the same for the D2 baseline, same run
+  RetrievalScores d2;             // the same for the D2 baseline, same run (raw ranking)
+  RetrievalScores d3_raw;         // D3 ranked by raw similarity (paper), same run
+  bool reranked = false;          // d3 holds the re-ranked figures
+  double graph_build_ms = 0;      // building the library's neighbourhood graph (all cores)
   int library_models = 0;         // models in the library folder
   int failed = 0;                 // files that could not be analyzed
   double compare_us = 0;          // one D3 compare, single core
-  double scan_ms = 0;             // one query against the whole library, single core
-  double index_s_per_model = 0;   // analysis time per model, single core
+  double scan_ms = 0;             // one query against the whole library (D3 scan plus
+                                  // re-ranking), single core
+  double index_s_per_model = 0;   // load + retrieval analysis CPU time per model, one thread
   nlohmann::json per_class;       // {"Class": {"nn":..,"ft":..,...}} for D3
 };
 

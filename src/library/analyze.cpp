@@ -1,5 +1,7 @@
 #include "library/analyze.h"
 
+#include <time.h>
+
 #include <chrono>
 #include <sstream>
 
@@ -9,8 +11,19 @@
 
 namespace inspire {
 
+namespace {
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+}  // namespace
+
 ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = thread_cpu_seconds();
   ShapeAnalysis a;
   a.to_unit = normalize_to_unit_cube(mesh);
   a.mesh = std::move(mesh);
@@ -27,6 +40,7 @@ ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options) {
   a.d2 = d2_signature(a.samples, d2, options.quantize);
   if (options.library_stages) run_library_stages(a, options);
   a.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  a.cpu_seconds = thread_cpu_seconds() - c0;
   return a;
 }
 
@@ -40,9 +54,16 @@ void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options) {
 }
 
 ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = thread_cpu_seconds();
   Mesh mesh = load_mesh(path).mesh;
+  const double load_cpu = thread_cpu_seconds() - c0;
+  const double load_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   try {
-    return analyze_mesh(std::move(mesh), options);
+    ShapeAnalysis a = analyze_mesh(std::move(mesh), options);
+    a.cpu_seconds += load_cpu;
+    a.seconds += load_wall;
+    return a;
   } catch (const InputError& e) {
     throw InputError(path.string() + ": " + e.what());
   }

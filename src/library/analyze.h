@@ -43,7 +43,9 @@ struct ShapeAnalysis {
   Signature d2;         // quantized D2 pyramid
   LocalSignatures local;    // with library_stages: one local signature per sample
   SegmentLabels segments;   // with library_stages: segment of every face and sample
-  double seconds = 0;   // single-thread wall time of analyze_mesh
+  double seconds = 0;   // wall time of analyze_mesh (analyze_file: with loading)
+  double cpu_seconds = 0;  // CPU time of the calling thread for the same work (the true cost
+                           // per model when shapes run one per thread, options.parallel off)
 };
 
 // The library stages alone (segmentation and local signatures) on a mesh in unit-cube

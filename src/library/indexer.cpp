@@ -143,7 +143,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
       store.put_model(rec, model_blobs(a));
       std::lock_guard<std::mutex> lock(mu);
       (job.existed ? result.updated : result.added)++;
-      cpu_total += a.seconds;
+      cpu_total += a.cpu_seconds;
       ++analyzed;
     } catch (const InputError& e) {
       // The loader's messages already name the file.

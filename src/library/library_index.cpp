@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <numeric>
 #include <unordered_map>
 
@@ -11,7 +12,7 @@
 namespace inspire {
 
 LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                           std::vector<Signature> d2) {
+                                           std::vector<Signature> d2, const RerankOptions& rerank) {
   LibraryIndex li;
   li.records_ = std::move(records);
   li.d3_ = std::move(d3);
@@ -22,6 +23,10 @@ LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std
   for (const auto& s : li.d2_) li.d2_index_->add(s);
   li.d3_index_->commit();
   li.d2_index_->commit();
+  const SignatureIndex& d3_index = *li.d3_index_;
+  const std::vector<Signature>& d3_sigs = li.d3_;
+  li.d3_graph_ = std::make_shared<NeighbourhoodGraph>(NeighbourhoodGraph::build(
+      li.size(), [&](int i) { return d3_index.scan(d3_sigs[static_cast<std::size_t>(i)]); }, rerank));
   return li;
 }
 
@@ -60,6 +65,12 @@ std::vector<float> LibraryIndex::scan(const Signature& query, bool use_d2) const
   return (use_d2 ? d2_index_ : d3_index_)->scan(query);
 }
 
+std::vector<float> LibraryIndex::ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude) const {
+  std::vector<float> sim = scan(query, use_d2);
+  if (use_d2 || !rerank || !d3_graph_ || sim.empty()) return sim;
+  return d3_graph_->rerank(sim, exclude);
+}
+
 SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& query_d2,
                                   const SearchOptions& options) const {
   SearchResult r;
@@ -67,15 +78,26 @@ SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& qu
   const std::vector<float> sim = scan(options.use_d2 ? query_d2 : query_d3, options.use_d2);
   r.scan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::vector<int> order;
-  for (int i = 0; i < size(); ++i)
+  int excluded = -1;
+  for (int i = 0; i < size(); ++i) {
     if (records_[static_cast<std::size_t>(i)].id != options.exclude_id) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
+    else excluded = i;
+  }
+  const bool reranked = options.rerank && !options.use_d2 && d3_graph_ && !sim.empty();
+  const std::vector<float> score = reranked ? d3_graph_->rerank(sim, excluded) : sim;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)]; });
   std::vector<int> rank(static_cast<std::size_t>(size()), 0);
   for (std::size_t k = 0; k < order.size(); ++k) rank[static_cast<std::size_t>(order[k])] = static_cast<int>(k) + 1;
   const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(std::max(options.candidates > 0 ? options.candidates : 3 * options.top, options.top)));
+  // MMR weighs relevance against model-to-model D3 similarity, so relevance stays in
+  // similarity units: the k-th model of the (re-)ranked order gets the k-th largest raw
+  // similarity (the same values as without re-ranking, in the new order).
+  std::vector<float> sorted_sim;
+  for (int i : order) sorted_sim.push_back(sim[static_cast<std::size_t>(i)]);
+  if (reranked) std::sort(sorted_sim.begin(), sorted_sim.end(), std::greater<float>());
   order.resize(pool);
   std::vector<float> relevance(pool);
-  for (std::size_t k = 0; k < pool; ++k) relevance[k] = sim[static_cast<std::size_t>(order[k])];
+  for (std::size_t k = 0; k < pool; ++k) relevance[k] = sorted_sim[k];
   const bool d2 = options.use_d2;
   MmrOptions mmr;
   mmr.lambda = options.lambda;

@@ -10,6 +10,7 @@
 #include "descriptors/histogram_pyramid.h"
 #include "library/store.h"
 #include "search/mmr.h"
+#include "search/neighbourhood_rerank.h"
 
 namespace inspire {
 
@@ -21,14 +22,17 @@ struct SearchOptions {
                                  // let MMR promote models ranked ~90th on the demo library, while
                                  // 3 * top keeps every pick within the relevant head of the ranking.
   bool use_d2 = false;           // rank by the D2 baseline instead of D3
+  bool rerank = true;            // D3: order by shared kNN-graph neighbourhoods (search/
+                                 // neighbourhood_rerank.h; LPSB NN / FT 0.918 / 0.620 ->
+                                 // 0.928 / 0.680); false: raw D3 similarity (paper)
   std::int64_t exclude_id = -1;  // leave this model out (leave-one-out queries)
 };
 
 struct SearchHit {
   int index = 0;             // position in LibraryIndex::models()
   std::int64_t model_id = 0; // library model id
-  float similarity = 0;      // similarity to the query, [0, 1]
-  int relevance_rank = 0;    // 1-based rank before diversification
+  float similarity = 0;      // D3 (or D2) similarity to the query, [0, 1]
+  int relevance_rank = 0;    // 1-based rank before diversification (after re-ranking)
 };
 
 struct SearchResult {
@@ -43,9 +47,10 @@ class LibraryIndex {
   // Loads every model of `store` that has signatures. Throws InputError when a stored
   // signature is damaged (naming the model).
   static LibraryIndex load(const LibraryStore& store);
-  // Builds an index from signatures in memory (eval, tests); records may be synthetic.
+  // Builds an index from signatures in memory (eval, tests); records may be synthetic. Both
+  // build the D3 neighbourhood graph for re-ranking (n scans of the library).
   static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                      std::vector<Signature> d2);
+                                      std::vector<Signature> d2, const RerankOptions& rerank = {});
 
   const std::vector<ModelRecord>& models() const { return records_; }
   int size() const { return static_cast<int>(records_.size()); }
@@ -54,6 +59,10 @@ class LibraryIndex {
 
   // Similarity of the query to every model, in models() order.
   std::vector<float> scan(const Signature& query, bool use_d2 = false) const;
+  // The relevance scores search() ranks by: the D3 scan re-ranked by the neighbourhood graph
+  // (higher is better; not a similarity), leaving model index `exclude` (-1: none) out of the
+  // library. With use_d2 or rerank off, the plain scan.
+  std::vector<float> ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude = -1) const;
   // Ranks the library by similarity to the query and diversifies the top candidates with
   // MMR (paper section 2).
   SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options) const;
@@ -62,6 +71,7 @@ class LibraryIndex {
   std::vector<ModelRecord> records_;
   std::vector<Signature> d3_, d2_;
   std::shared_ptr<SignatureIndex> d3_index_, d2_index_;
+  std::shared_ptr<NeighbourhoodGraph> d3_graph_;
 };
 
 }  // namespace inspire
