@@ -34,6 +34,7 @@ find_package(benchmark REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_library(QHULL_R qhull_r REQUIRED)
 find_library(QHULLCPP qhullcpp REQUIRED)
 find_library(MAXFLOW maxflow REQUIRED)
@@ -67,7 +68,7 @@ inspire_area(library DEPS inspire_io inspire_descriptors inspire_segmentation in
 inspire_area(suggest DEPS inspire_library inspire_search inspire_segmentation)
 inspire_area(assembly DEPS inspire_suggest inspire_io)
 inspire_area(eval DEPS inspire_library inspire_suggest)
-inspire_area(server DEPS inspire_suggest inspire_assembly)
+inspire_area(server DEPS inspire_suggest inspire_assembly PkgConfig::HTTPLIB)
 inspire_area(cli DEPS inspire_library inspire_suggest inspire_assembly inspire_render inspire_synth inspire_eval inspire_server CLI11::CLI11)
 
 add_executable(inspire src/main.cpp)
@@ -77,6 +78,12 @@ target_link_libraries(inspire PRIVATE inspire_cli)
 # that area's library.
 enable_testing()
 include(GoogleTest)
+# Shared test helpers (tiny meshes in code, the unpacked LPSB data), compiled once.
+add_library(inspire_test_util STATIC ${CMAKE_SOURCE_DIR}/tests/test_util.cpp)
+target_include_directories(inspire_test_util PUBLIC ${CMAKE_SOURCE_DIR}/tests)
+target_link_libraries(inspire_test_util PUBLIC inspire_core)
+target_compile_definitions(inspire_test_util PRIVATE
+  INSPIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" INSPIRE_BINARY_DIR="${CMAKE_BINARY_DIR}")
 file(GLOB test_areas LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/*)
 foreach(dir ${test_areas})
   if(IS_DIRECTORY ${dir})
@@ -84,10 +91,9 @@ foreach(dir ${test_areas})
     file(GLOB tests CONFIGURE_DEPENDS ${dir}/*_test.cpp)
     foreach(t ${tests})
       get_filename_component(tname ${t} NAME_WE)
-      add_executable(${tname} ${t} ${CMAKE_SOURCE_DIR}/tests/test_util.cpp)
-      target_include_directories(${tname} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+      add_executable(${tname} ${t})
       # inspire_synth: every test may build part-labeled models in code.
-      target_link_libraries(${tname} PRIVATE inspire_${area} inspire_synth GTest::gtest_main)
+      target_link_libraries(${tname} PRIVATE inspire_${area} inspire_synth inspire_test_util GTest::gtest_main)
       target_compile_definitions(${tname} PRIVATE
         INSPIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" INSPIRE_BINARY_DIR="${CMAKE_BINARY_DIR}"
         INSPIRE_EXE="$<TARGET_FILE:inspire>")
@@ -98,6 +104,15 @@ foreach(dir ${test_areas})
     endforeach()
   endif()
 endforeach()
+
+# Browser end-to-end test of `inspire serve` (tests/web/e2e.mjs: Debian chromium driven by
+# playwright-core from web/node_modules; the UI is built into ${CMAKE_BINARY_DIR}/web by
+# `make web`). Exit code 77 = skipped when the UI, chromium or node modules are absent.
+find_program(NODE_EXECUTABLE node)
+if(NODE_EXECUTABLE)
+  add_test(NAME web_e2e COMMAND ${NODE_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/web/e2e.mjs ${CMAKE_BINARY_DIR})
+  set_tests_properties(web_e2e PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+endif()
 
 # Benchmarks: bench/<name>_bench.cpp
 file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*_bench.cpp)

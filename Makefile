@@ -5,9 +5,10 @@ DATA_TAR := ../shared/data/lpsb-dev.tar.zst
 APT_PACKAGES := build-essential cmake ninja-build pkg-config zstd \
   libassimp-dev libembree-dev libeigen3-dev libnanoflann-dev libtbb-dev libsqlite3-dev \
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libspdlog-dev libfmt-dev libqhull-dev \
-  libmaxflow-dev libgtest-dev libgmock-dev libbenchmark-dev libosmesa6-dev libstb-dev
+  libmaxflow-dev libgtest-dev libgmock-dev libbenchmark-dev libosmesa6-dev libstb-dev libcgal-dev \
+  chromium
 
-.PHONY: all deps configure build test demo bench data clean
+.PHONY: all deps configure build test demo bench data clean web loadtest
 
 all: build
 
@@ -36,15 +37,35 @@ $(BUILD)/data/lpsb/.unpacked:
 	@if [ -f $(DATA_TAR) ]; then mkdir -p $(BUILD)/data && tar --zstd -xf $(DATA_TAR) -C $(BUILD)/data && touch $@; \
 	else echo "data: $(DATA_TAR) is absent; real-data tests will be skipped"; fi
 
-test: build data
+# The web UI (web/: three.js + Vite), built into the build tree; node modules only from the
+# committed package-lock.json.
+WEB_SOURCES := web/index.html web/vite.config.js $(wildcard web/src/*.js web/src/*.css)
+web: $(BUILD)/web/index.html
+web/node_modules/.package-lock.json: web/package.json web/package-lock.json
+	cd web && npm ci --no-audit --no-fund
+	@touch $@
+$(BUILD)/web/index.html: web/node_modules/.package-lock.json $(WEB_SOURCES)
+	cd web && npx vite build --logLevel warn --outDir $(abspath $(BUILD))/web --emptyOutDir
+
+test: build web data
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 900
+
+# The full load test (20 sessions for 60 s on the demo library); `make test` runs it for 6 s.
+loadtest: build
+	$(BUILD)/inspire demo --workdir $(BUILD)/demo >/dev/null
+	INSPIRE_LOAD_SECONDS=$(or $(LOAD_SECONDS),60) INSPIRE_LOAD_LIBRARY=$(abspath $(BUILD))/demo/default.inspire \
+	  $(BUILD)/server_load_test --gtest_filter=ServerLoad.*
 
 bench: build data
 	$(BUILD)/inspire eval retrieval --library-data $(BUILD)/data/lpsb --json
 	@for b in $(BUILD)/*_bench; do [ -x $$b ] && $$b; done
 
-demo: build
+PORT ?= 8080
+demo: build web
 	$(BUILD)/inspire demo --workdir $(BUILD)/demo
+	@mkdir -p $(BUILD)/demo/watch
+	@echo "demo: starting the tool on the default library; open the URL below (Ctrl-C stops)"
+	$(BUILD)/inspire serve --library $(BUILD)/demo/default.inspire --port $(PORT) --watch $(BUILD)/demo/watch
 
 clean:
 	rm -rf $(BUILD)

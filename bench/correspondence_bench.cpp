@@ -138,8 +138,9 @@ void BM_MatchApproximate(benchmark::State& st) {
   st.counters["project_ms"] = total.project_ms / n;
   st.counters["scan_ms"] = total.scan_ms / n;
   st.counters["rerank_ms"] = total.rerank_ms / n;
+  st.counters["ms_per_pair"] = (total.project_ms + total.scan_ms + total.rerank_ms) / n;
 }
-BENCHMARK(BM_MatchApproximate)->Arg(16)->Arg(32)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MatchApproximate)->Arg(16)->Arg(24)->Arg(32)->Unit(benchmark::kMillisecond);
 
 void BM_MatchExact(benchmark::State& st) {
   const Fixture& f = fixture();

@@ -23,6 +23,8 @@ int run_cli(int argc, char** argv) {
   register_demo_commands(app, action);
   register_suggest_commands(app, action);
   register_segment_commands(app, action);
+  register_serve_commands(app, action);
+  register_assemble_commands(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -10,7 +10,9 @@
 #include "cli/subcommands.h"
 #include "core/error.h"
 #include "core/progress.h"
+#include "eval/correspondence_eval.h"
 #include "eval/retrieval_eval.h"
+#include "eval/segmentation_eval.h"
 #include "eval/suggestion_eval.h"
 
 namespace inspire {
@@ -25,6 +27,7 @@ struct EvalArgs {
   int samples = 3000;
   bool json = false;
   bool quiet = false;
+  bool no_rerank = false;
 };
 
 void print(const nlohmann::json& j, bool as_json) {
@@ -63,6 +66,7 @@ int run_eval_retrieval(const EvalArgs& a) {
   o.max_queries = a.max_queries;
   o.threads = a.threads;
   o.analyze.sampling.count = a.samples;
+  o.rerank = !a.no_rerank;
   std::optional<fs::path> q;
   if (!a.query_data.empty()) q = a.query_data;
   RetrievalEvalResult r;
@@ -88,6 +92,38 @@ int run_eval_suggestion(const EvalArgs& a) {
   return 0;
 }
 
+int run_eval_correspondence(const EvalArgs& a, int models_per_query) {
+  CorrespondenceEvalOptions o;
+  if (a.max_queries > 0) o.max_queries = a.max_queries;
+  o.models_per_query = models_per_query;
+  o.threads = a.threads;
+  o.sampling.count = a.samples;
+  if (!a.query_data.empty()) o.query_dir = a.query_data;
+  CorrespondenceEvalResult r;
+  {
+    LazyBar bar{a.quiet, nullptr};
+    r = evaluate_correspondence(a.library_data, o, bar.fn());
+  }
+  print(to_json(r), a.json);
+  return 0;
+}
+
+// inspire eval segmentation: Rand Index error against the human segmentations and the
+// part labels (BRIEF.md); --per-model also lists every model.
+int run_eval_segmentation(const EvalArgs& a, bool per_model) {
+  SegmentationEvalOptions o;
+  o.max_queries = a.max_queries;
+  o.threads = a.threads;
+  o.analyze.sampling.count = a.samples;
+  SegmentationEvalResult r;
+  {
+    LazyBar bar{a.quiet, nullptr};
+    r = evaluate_segmentation(a.library_data, o, bar.fn());
+  }
+  print(to_json(r, per_model), a.json);
+  return 0;
+}
+
 void add_common(CLI::App* s, EvalArgs& a) {
   s->add_option("--library-data", a.library_data, "Folder with one sub-folder of models per class")
       ->required()
@@ -110,12 +146,33 @@ void register_eval_commands(CLI::App& app, Action& action) {
   auto ra = std::make_shared<EvalArgs>();
   CLI::App* ret = eval->add_subcommand("retrieval", "Retrieval: nn, ft, st, dcg of D3 beside the D2 baseline");
   add_common(ret, *ra);
+  ret->add_flag("--no-rerank", ra->no_rerank, "Score D3 by raw similarity only (paper), without the neighbourhood re-ranking");
   ret->callback([&action, ra] { action = [ra] { return run_eval_retrieval(*ra); }; });
+
+  auto ga = std::make_shared<EvalArgs>();
+  auto seg_per_model = std::make_shared<bool>(false);
+  CLI::App* segc = eval->add_subcommand("segmentation", "Segmentation: Rand Index error against human segmentations and labels");
+  add_common(segc, *ga);
+  segc->add_flag("--per-model", *seg_per_model, "Also list every model's figures");
+  segc->callback([&action, ga, seg_per_model] {
+    action = [ga, seg_per_model] { return run_eval_segmentation(*ga, *seg_per_model); };
+  });
 
   auto sa = std::make_shared<EvalArgs>();
   CLI::App* sug = eval->add_subcommand("suggestion", "Part completion: hit@4, hit@12, novelty@12, purity");
   add_common(sug, *sa);
   sug->callback([&action, sa] { action = [sa] { return run_eval_suggestion(*sa); }; });
+
+  auto ca = std::make_shared<EvalArgs>();
+  auto pairs_per_query = std::make_shared<int>(CorrespondenceEvalOptions{}.models_per_query);
+  CLI::App* cor = eval->add_subcommand(
+      "correspondence", "Approximate correspondence search against exact all-pairs: recall, error, speedup");
+  add_common(cor, *ca);
+  cor->add_option("--models-per-query", *pairs_per_query, "Library models matched per query")
+      ->check(CLI::Range(1, 1000));
+  cor->callback([&action, ca, pairs_per_query] {
+    action = [ca, pairs_per_query] { return run_eval_correspondence(*ca, *pairs_per_query); };
+  });
 }
 
 }  // namespace inspire

@@ -17,6 +17,8 @@ void register_eval_commands(CLI::App& app, Action& action);     // eval retrieva
 void register_demo_commands(CLI::App& app, Action& action);     // generate-library, demo
 void register_suggest_commands(CLI::App& app, Action& action);  // suggest
 void register_segment_commands(CLI::App& app, Action& action);  // segment, render
+void register_serve_commands(CLI::App& app, Action& action);
+void register_assemble_commands(CLI::App& app, Action& action);  // assemble
 
 // Shared flag helpers.
 bool stderr_is_terminal();

@@ -16,10 +16,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// FBX goes out as ASCII FBX 7.4: Assimp 5.2's binary FBX writer drops the null records that
+// close every node (assimp issue #4686), so its binary files are unreadable (Assimp itself stops
+// with "FBX-Tokenize ... block offset is out of range"). Maya, 3ds Max and Assimp read the ASCII
+// form; Blender's importer only takes binary FBX (use GLB there).
 const char* exporter_id(std::string ext) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   static const std::map<std::string, const char*> ids = {{".glb", "glb2"}, {".gltf", "gltf2"}, {".obj", "obj"},
-                                                          {".fbx", "fbx"}, {".ply", "ply"},    {".stl", "stl"}};
+                                                          {".fbx", "fbxa"}, {".ply", "ply"},    {".stl", "stl"}};
   auto it = ids.find(ext);
   return it == ids.end() ? nullptr : it->second;
 }

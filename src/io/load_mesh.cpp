@@ -82,6 +82,14 @@ LoadMeshResult load_mesh(const fs::path& path, const LoadMeshOptions& options) {
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw InputError(where + "cannot open for reading");
+    // Assimp 5.2's PLY reader never returns on a file that starts like PLY but whose header has
+    // no "end_header" (an endless seek loop; seen with Debian's Assimp), so such files are
+    // refused before they reach it.
+    std::string head(65536, '\0');
+    probe.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(probe.gcount()));
+    if (head.rfind("ply", 0) == 0 && head.find("end_header") == std::string::npos)
+      throw InputError(where + "truncated PLY header (no end_header)");
   }
 
   LoadMeshResult result;

@@ -30,7 +30,7 @@ struct IndexResult {
   int failed = 0;       // files that could not be used (see errors)
   std::vector<IndexFileError> errors;
   double seconds = 0;   // wall time
-  double cpu_seconds_per_model = 0;  // mean CPU time (load + analysis, one thread) of analyzed models
+  double cpu_seconds_per_model = 0;  // mean CPU time of one model's analysis (one thread, after loading)
 };
 
 // Expands `inputs` (files, or folders searched recursively for mesh files) into a sorted

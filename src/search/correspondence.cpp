@@ -3,6 +3,7 @@
 #include <immintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
 #include <Eigen/Dense>
@@ -1024,8 +1025,19 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   if (m.M == 0) return;
   m.spin_table = make_feature_table(options.feature_order, options.feature_period);
   m.hist_table = make_feature_table(options.feature_order, options.feature_period);
-  m.spin = build_space(m.query, true, m.spin_table, options.feature_levels, options.spin_dims, options.fit_samples, options.seed, m.Mp);
-  m.hist = build_space(m.query, false, m.hist_table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
+  auto build_spin = [&] {
+    m.spin = build_space(m.query, true, m.spin_table, options.feature_levels, options.spin_dims, options.fit_samples, options.seed, m.Mp);
+  };
+  auto build_hist = [&] {
+    m.hist = build_space(m.query, false, m.hist_table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
+  };
+  const int build_threads = options.build_threads < 0 ? options.threads : options.build_threads;
+  if (build_threads == 1) {
+    build_spin();
+    build_hist();
+  } else {  // the two parts' subspaces are independent (the spin part is about 3/4 of the work)
+    tbb::parallel_invoke(build_spin, build_hist);
+  }
   const int Mp = m.Mp;
   const PartSpace& sp = m.spin;
   m.perm = locality_order(m.M, sp.dims, [&](int j, int k) { return sp.coords[static_cast<size_t>(k) * Mp + static_cast<size_t>(j)]; });
@@ -1067,6 +1079,7 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
   const int k = std::min(m.options.candidates, m.M);
   const int Gs = m.spin8.groups, Gh = m.hist8.groups;
   std::vector<int> cand(static_cast<size_t>(N) * k);
+  std::vector<float> cval(static_cast<size_t>(N) * k);  // approximate values, descending per row
   std::vector<int> ncand(static_cast<size_t>(N), 0);
   std::vector<float> As(static_cast<size_t>(N) * ds1), Ah(static_cast<size_t>(N) * dh1);
   // 8-bit form of the coordinates (int8 scan only).
@@ -1157,11 +1170,18 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
         if (top_mode) {
           const TopSimd& t = tops[static_cast<size_t>(r)];
           for (int l = 0; l < k; ++l)
-            if (t.idx[l] >= 0) cand[row * k + static_cast<size_t>(c++)] = t.idx[l];
+            if (t.idx[l] >= 0) {
+              cval[row * k + static_cast<size_t>(c)] = t.val[l];
+              cand[row * k + static_cast<size_t>(c++)] = t.idx[l];
+            }
         } else {
           TopK& h = heaps[static_cast<size_t>(r)];
           h.cut();
-          for (int t = 0; t < h.size; ++t) cand[row * k + static_cast<size_t>(c++)] = TopK::index(h.buf[t]);
+          std::sort(h.buf, h.buf + h.size, std::greater<std::uint64_t>());
+          for (int t = 0; t < h.size; ++t) {
+            cval[row * k + static_cast<size_t>(c)] = TopK::value(h.buf[t]);
+            cand[row * k + static_cast<size_t>(c++)] = TopK::index(h.buf[t]);
+          }
         }
         ncand[row] = c;
       }
@@ -1169,6 +1189,8 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
     if (stats) add_time(scan_ms, cpu_now_ms() - t0);
   });
 
+  const int rerank_min = std::max(1, m.options.rerank_min);
+  const float margin = m.options.rerank_margin < 0 ? std::numeric_limits<float>::infinity() : m.options.rerank_margin;
   // Phase 3: exact re-rank of the candidates, rows in the locality order (the query is stored in
   // one too): consecutive rows share about a third of their candidates, which are then still in
   // cache.
@@ -1181,7 +1203,12 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
       int bj = std::numeric_limits<int>::max();
       const int nc = ncand[static_cast<size_t>(i)];
       const int* c = cand.data() + static_cast<size_t>(i) * k;
-      for (int t = 0; t < nc; ++t) {
+      const float* cv = cval.data() + static_cast<size_t>(i) * k;
+      int t = 0;
+      for (; t < nc; ++t) {
+        // Candidates come best first by the approximation; past the first rerank_min, stop at
+        // the first whose approximate value is more than rerank_margin below the exact best.
+        if (t >= rerank_min && cv[t] < b - margin) break;
         const float v = correspondence(model, i, m.sorted, c[t]);
         const int j = m.perm[static_cast<size_t>(c[t])];
         if (v > b || (v == b && j < bj)) {  // ties to the lowest query index
@@ -1189,7 +1216,7 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
           bj = j;
         }
       }
-      pairs += nc;
+      pairs += t;
       if (nc == 0) {  // every approximation was NaN: exact over all query samples
         for (int j = 0; j < m.M; ++j) best_of(model, i, m.query, &j, 1, b, bj);
         pairs += m.M;

@@ -47,6 +47,10 @@ enum class CorrespondenceSimd : std::uint8_t { kAuto, kAvx2, kScalar };
 struct CorrespondenceIndexOptions {
   int candidates = 24;     // query samples kept per library sample by the approximate scan and
                            // re-ranked exactly (k)
+  int rerank_min = 24;     // candidates always re-ranked exactly (best first by the approximation)
+  float rerank_margin = -1;  // past rerank_min, stop re-ranking at the first candidate whose
+                             // approximate value is this far below the exact best so far
+                             // (< 0: re-rank all `candidates`)
   int spin_dims = 63;      // principal components of the spin-image feature map (fast path <= 63)
   int hist_dims = 63;      // principal components of the SDF-distance feature map (fast path <= 63)
   int feature_order = 2;   // frequencies of the homogeneous kernel map (0: square roots, i.e.
@@ -61,6 +65,8 @@ struct CorrespondenceIndexOptions {
                                 // has AVX-512 BF16 (half the instructions; else float)
   CorrespondenceSimd simd = CorrespondenceSimd::kAuto;  // instruction set cap (kAuto: the best available)
   int threads = 1;         // build and match threads (0: TBB default, 1: calling thread)
+  int build_threads = -1;  // threads of the build alone (-1: as `threads`); the build's two
+                           // part subspaces are computed at once when this is not 1
 };
 
 // Work done by one match() call (for benchmarks and the evaluation), CPU time of the threads

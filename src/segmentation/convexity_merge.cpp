@@ -147,7 +147,6 @@ std::vector<int> split_branches(const SampleGraph& g, const std::vector<int>& cl
   std::vector<int> parent(static_cast<size_t>(n), -1);
   std::vector<int> uf(static_cast<size_t>(n), -1);
   std::vector<float> birth(static_cast<size_t>(n), 0);
-  std::vector<int> comp_size(static_cast<size_t>(n), 0);
   std::vector<std::vector<int>> comp_members(static_cast<size_t>(n));
   auto find = [&](int x) {
     while (uf[static_cast<size_t>(x)] != x) x = uf[static_cast<size_t>(x)] = uf[static_cast<size_t>(uf[static_cast<size_t>(x)])];
@@ -388,12 +387,14 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   for (const auto& [key, edges] : cross)
     if (static_cast<int>(edges.size()) >= o.min_shared_edges) cost[key] = pair_cost(key.first, key.second, edges);
 
-  while (!cost.empty()) {
+  int live = L;
+  while (!cost.empty() && live > std::max(1, o.min_clusters)) {
     const auto best = std::min_element(cost.begin(), cost.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
     if (best->second >= o.threshold) break;
     if (debug) std::fprintf(stderr, "MERGE %d %d cost %.2f\n", best->first.first, best->first.second, best->second);
     const int a = best->first.first, b = best->first.second;  // merge b into a (a < b)
     ++r.merges;
+    --live;
     for (int i : members[static_cast<size_t>(b)]) owner[static_cast<size_t>(i)] = a;
     members[static_cast<size_t>(a)].insert(members[static_cast<size_t>(a)].end(), members[static_cast<size_t>(b)].begin(),
                                            members[static_cast<size_t>(b)].end());

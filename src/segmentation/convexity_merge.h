@@ -23,7 +23,11 @@
 namespace inspire {
 
 struct ConvexityMergeOptions {
-  float threshold = 3.5f;            // merge while the best pair's cost is below this
+  // Merge while the best pair's cost is below this. Was 3.5; 3.0 measured better on the 304
+  // LPSB models (Rand index error: 0.1305 at 3.5; about 0.126 at 3.5 with min_clusters = 2;
+  // 0.1236 at 3.0 with it and the symmetric face vote; pliers and bearings gain, busts and
+  // cups lose a little; 0.1288 at 2.5).
+  float threshold = 3.0f;
   float visibility_weight = 6.1f;    // cost per unit of chord-visibility loss (0..1); needs a scene
   float global_visibility_weight = 3.0f;  // the same over whole clusters (not only the junction)
   float junction_weight = 410.0f;    // cost per unit of junction concavity (unit-cube lengths)
@@ -38,6 +42,10 @@ struct ConvexityMergeOptions {
   int min_cluster_samples = 8;       // clusters smaller than this first join their best-linked neighbour
   int min_shared_edges = 2;          // clusters are adjacent when joined by at least this many local edges
   int max_hull_points = 250;         // point sets are subsampled (evenly, deterministic) for hulls
+  // The merge stops when this many clusters are left (not in the paper): a shape the cut split
+  // is never merged back into one piece. Measured on the 304 LPSB models: it removes the
+  // single-segment failures (pliers, bearings at Rand index error 0.5-0.77).
+  int min_clusters = 2;
 };
 
 struct ConvexityMergeResult {

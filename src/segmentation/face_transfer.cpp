@@ -60,7 +60,7 @@ int remove_slivers(const FaceGraph& graph, std::vector<int>& labels, float min_a
 
 FaceTransferResult transfer_labels_to_faces(const Mesh& mesh, const FaceGraph& graph, const SampleSet& samples,
                                             const std::vector<int>& sample_labels, int num_labels,
-                                            const FaceTransferOptions& options) {
+                                            const FaceTransferOptions& options, const FaceVoteMirror* mirror) {
   FaceTransferResult r;
   const int nf = graph.num_faces, ns = samples.size();
   r.face_label.assign(static_cast<size_t>(nf), 0);
@@ -84,7 +84,9 @@ FaceTransferResult transfer_labels_to_faces(const Mesh& mesh, const FaceGraph& g
   std::vector<float> votes(static_cast<size_t>(nf) * Ls, 0.0f);
   const KnnIndex index(samples.P);
   const int k = std::max(1, std::min(options.neighbours, ns));
-  tbb::parallel_for(tbb::blocked_range<int>(0, nf, 256), [&](const tbb::blocked_range<int>& range) {
+  const bool use_mirror = mirror && static_cast<int>(mirror->label_map.size()) == L && mirror->normal.allFinite() &&
+                          std::isfinite(mirror->offset);
+  auto vote = [&](const tbb::blocked_range<int>& range) {
     std::vector<int> idx(static_cast<size_t>(k));
     std::vector<float> d2(static_cast<size_t>(k));
     for (int f = range.begin(); f != range.end(); ++f) {
@@ -101,8 +103,22 @@ FaceTransferResult transfer_labels_to_faces(const Mesh& mesh, const FaceGraph& g
       }
       for (int s : own[static_cast<size_t>(f)])
         v[static_cast<size_t>(std::clamp(sample_labels[static_cast<size_t>(s)], 0, L - 1))] += options.own_sample_weight;
+      if (use_mirror) {
+        const Vec3 c = graph.centroid.row(f).transpose();
+        const Vec3 q = c - 2.0f * (mirror->normal.dot(c) - mirror->offset) * mirror->normal;
+        const int got_m = index.knn(q.data(), k, idx.data(), d2.data());
+        if (got_m > 0 && d2[0] <= mirror->max_dist * mirror->max_dist)
+          for (int j = 0; j < got_m; ++j) {
+            const int l = std::clamp(sample_labels[static_cast<size_t>(idx[static_cast<size_t>(j)])], 0, L - 1);
+            v[static_cast<size_t>(std::clamp(mirror->label_map[static_cast<size_t>(l)], 0, L - 1))] += 1.0f;
+          }
+      }
     }
-  });
+  };
+  if (options.parallel)
+    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 256), vote);
+  else
+    vote(tbb::blocked_range<int>(0, nf, 256));
   // Pieces without samples: one label for the whole piece, from the summed votes of its faces.
   std::vector<std::vector<float>> piece_votes;
   for (int f = 0; f < nf; ++f)

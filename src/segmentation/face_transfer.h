@@ -19,6 +19,16 @@ struct FaceTransferOptions {
   float crease_sigma = 0.6f;     // dihedral angle (radians) over which a boundary gets cheap
   float vote_floor = 0.05f;      // pseudo-count per label in the data term
   float min_region_area = 0.004f;  // label regions below this share of the total area join a neighbour
+  bool parallel = true;          // vote over faces with TBB (false: all on the calling thread)
+};
+
+// A reflective symmetry for the face vote (see transfer_labels_to_faces): the plane
+// normal . x = offset in the samples' coordinates, and the mirror image of every label.
+struct FaceVoteMirror {
+  Vec3 normal = Vec3::UnitX();   // unit
+  float offset = 0;
+  std::vector<int> label_map;    // num_labels entries: the label of the mirror image of label l
+  float max_dist = 0;            // a reflected centroid farther than this from every sample gets no mirror vote
 };
 
 struct FaceTransferResult {
@@ -29,9 +39,12 @@ struct FaceTransferResult {
 
 // Precondition: `graph` built from `mesh`; samples in the mesh's coordinates, one label per sample
 // in [0, num_labels). An empty sample set gives every face label 0.
+// With `mirror`, each face also takes the votes of the samples around its reflected centroid,
+// each for the mirror image of its label, so that mirror faces get mirror labels even though
+// the samples themselves are not placed symmetrically.
 FaceTransferResult transfer_labels_to_faces(const Mesh& mesh, const FaceGraph& graph, const SampleSet& samples,
                                             const std::vector<int>& sample_labels, int num_labels,
-                                            const FaceTransferOptions& options = {});
+                                            const FaceTransferOptions& options = {}, const FaceVoteMirror* mirror = nullptr);
 
 // The sliver pass alone: label regions (connected over the dual graph) below `min_area` (absolute)
 // take the label they share the longest boundary with; isolated regions keep theirs. Returns the

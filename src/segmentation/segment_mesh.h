@@ -33,6 +33,7 @@ struct SegmentationOptions {
   SymmetryOptions symmetry;
   FaceGraphOptions face_graph;   // welding used for face adjacency
   FaceTransferOptions transfer;  // face vote, boundary regularization, slivers
+  bool symmetric_face_vote = true;  // with a symmetry plane, faces also vote through their mirror image
   // Clusters holding less than this share of the samples join their best-linked neighbour
   // before labels go to faces (tiny segments cost Rand index and help no suggestion).
   float min_segment_fraction = 0.005f;

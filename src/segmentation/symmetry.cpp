@@ -177,6 +177,26 @@ std::vector<int> symmetrize_labels(const SampleSet& samples, const SampleGraph& 
       out[static_cast<size_t>(i)] = l + 2 * L;  // unmatched: keep its own segment
     }
   }
+  // A segment cut by the plane itself (its two halves labelled l and its mirror copy l + L) is
+  // one part crossing the plane: when the halves are joined by many graph edges across the
+  // plane (a cross-section, not a touch), they become one segment again.
+  {
+    std::vector<int> size(static_cast<size_t>(L), 0), across(static_cast<size_t>(L), 0);
+    for (int i = 0; i < n; ++i)
+      if (out[static_cast<size_t>(i)] < L) ++size[static_cast<size_t>(out[static_cast<size_t>(i)])];
+    for (const auto& e : graph.edges) {
+      const int a = out[static_cast<size_t>(e.a)], b = out[static_cast<size_t>(e.b)];
+      if (a < L && b == a + L) ++across[static_cast<size_t>(a)];
+      if (b < L && a == b + L) ++across[static_cast<size_t>(b)];
+    }
+    for (int i = 0; i < n; ++i) {
+      const int l = out[static_cast<size_t>(i)];
+      if (l >= L && l < 2 * L) {
+        const int src = l - L;
+        if (across[static_cast<size_t>(src)] >= std::max(4, size[static_cast<size_t>(src)] / 25)) out[static_cast<size_t>(i)] = src;
+      }
+    }
+  }
   int count = 0;
   out = label_components(graph, out, &count);
   absorb_small_clusters(graph, out, 4);

@@ -41,7 +41,9 @@ std::vector<int> mirror_partners(const SampleSet& samples, const SymmetryPlane& 
 // have a mirror partner take the mirror image of their partner's segment. A segment most of
 // whose samples have their partners inside it is its own mirror image (a part crossing the
 // plane stays one segment, not cut by it); any other segment gets a distinct mirror copy.
-// Unmatched samples keep their segment. `plane_band` is unused (kept for callers).
+// A part cut by the plane into two mirror halves joined by many graph edges across it (at least
+// max(4, size / 25)) is made one segment again. Unmatched samples keep their segment.
+// `plane_band` is unused (kept for callers).
 // Returns the new labels (compacted 0..L-1).
 std::vector<int> symmetrize_labels(const SampleSet& samples, const SampleGraph& graph, const std::vector<int>& labels,
                                    const SymmetryPlane& plane, const std::vector<int>& partners, float plane_band);

@@ -5,6 +5,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numeric>
+#include <optional>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "core/error.h"
 
@@ -99,28 +103,53 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     if (index.models()[static_cast<std::size_t>(i)].id != o.exclude_model) order.push_back(i);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
   order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
+  // MMR reorders the head of the ranking (the `pool` most similar models); the rest follow in
+  // ranking order.
+  const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(o.pool > 0 ? o.pool : o.max_models_scanned));
+  std::vector<int> head(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(pool));
   std::vector<float> relevance;
-  for (int i : order) relevance.push_back(sim[static_cast<std::size_t>(i)]);
+  for (int i : head) relevance.push_back(sim[static_cast<std::size_t>(i)]);
   MmrOptions mmr;
   mmr.lambda = o.lambda;
-  mmr.count = static_cast<int>(order.size());
-  const std::vector<int> walk = mmr_diversify(order, relevance, [&](int a, int b) {
+  mmr.count = static_cast<int>(head.size());
+  std::vector<int> walk = mmr_diversify(head, relevance, [&](int a, int b) {
     return signature_similarity(index.d3(a), index.d3(b));
   }, mmr);
+  walk.insert(walk.end(), order.begin() + static_cast<std::ptrdiff_t>(pool), order.end());
 
-  // Correspondence (paper section 3.2) and suggestions (section 3) per retrieved model.
-  const CorrespondenceIndex correspondence(query.local, o.correspondence);
-  int giving = 0;
-  for (std::size_t r = 0; r < walk.size() && giving < o.models; ++r) {
+  // Correspondence (paper section 3.2) and suggestions (section 3) per retrieved model. The
+  // per-model work (correspondence, segment scores, candidate signatures) runs for a batch of
+  // models at once on `threads` threads; duplicates, feedback and streaming then go through
+  // the batch in walk order, so the result does not depend on the thread count.
+  const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
+  tbb::task_arena arena(std::max(1, threads));
+  CorrespondenceIndexOptions co = o.correspondence;
+  co.threads = 1;              // each model's match runs on one thread (models run in parallel)
+  co.build_threads = threads;
+  std::optional<CorrespondenceIndex> built;
+  arena.execute([&] { built.emplace(query.local, co); });
+  const CorrespondenceIndex& correspondence = *built;
+  struct Candidate {
+    float mean = 0;
+    int segment = 0;
+    Signature signature;
+  };
+  struct ModelWork {
+    float top = 0;
+    std::vector<Candidate> cands;  // eligible segments below the threshold, most novel first
+    double ms = 0;
+    int unusable = 0;  // 1: no segments, 2: local signatures missing or of other settings
+  };
+  auto work_on = [&](int mi) {
     const auto tm = std::chrono::steady_clock::now();
-    const int mi = walk[r];
+    ModelWork w;
     const SuggestionModel& m = library.model(mi);
-    SuggestModelReport report;
-    report.model_index = mi;
-    report.model_rank = static_cast<int>(r) + 1;
-    std::vector<Suggestion> fresh;
-    if (m.local.size() == m.samples.size() && m.local.size() > 0 && m.local.compatible(query.local)) {
-      const CorrespondenceResult cr = correspondence.match(m.local);
+    if (m.num_segments == 0 || static_cast<int>(m.sample_segment.size()) != m.samples.size()) {
+      w.unusable = 1;
+    } else if (m.local.size() != m.samples.size() || m.local.size() == 0 || !m.local.compatible(query.local)) {
+      w.unusable = 2;
+    } else {
+      const CorrespondenceResult cr = correspondence.match(m.local);  // one thread (options.threads is for the build)
       std::vector<double> sum(static_cast<std::size_t>(m.num_segments), 0.0);
       std::vector<int> cnt(static_cast<std::size_t>(m.num_segments), 0);
       for (int i = 0; i < m.samples.size(); ++i) {
@@ -132,57 +161,106 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       // Eligible segments and their mean scores; the best-matched one stands for "what the
       // query has" (see SuggestOptions::relative_threshold).
       std::vector<std::pair<float, int>> cands;
-      float top = 0;
       for (int s = 0; s < m.num_segments; ++s) {
         const float share = m.segment_share[static_cast<std::size_t>(s)];
         if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share) continue;
         const float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
-        top = std::max(top, mean);
+        w.top = std::max(w.top, mean);
         if (share <= o.max_segment_share) cands.push_back({mean, s});
       }
-      cands.erase(std::remove_if(cands.begin(), cands.end(), [&](const auto& c) { return !(c.first < o.relative_threshold * top); }),
+      cands.erase(std::remove_if(cands.begin(), cands.end(),
+                                 [&](const auto& c) { return !(c.first < o.relative_threshold * w.top); }),
                   cands.end());
       std::sort(cands.begin(), cands.end());
-      for (const auto& [mean, s] : cands) {
+      // Signatures for the candidates that can make the page (a few spare for duplicates).
+      const std::size_t keep = std::min(cands.size(), static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4);
+      for (std::size_t k = 0; k < keep; ++k) {
+        Candidate c{cands[k].first, cands[k].second, segment_signature(m.samples, m.sample_segment, cands[k].second)};
+        if (!c.signature.empty()) w.cands.push_back(std::move(c));
+      }
+    }
+    w.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tm).count();
+    return w;
+  };
+  int giving = 0, no_segments = 0, no_local = 0;
+  for (std::size_t r0 = 0; r0 < walk.size() && giving < o.models;) {
+    // Enough models for the suggestions still missing, at least one per thread.
+    const std::size_t batch = std::min(walk.size() - r0, static_cast<std::size_t>(std::max(threads, 1)));
+    std::vector<ModelWork> works(batch);
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, batch, [&](std::size_t b) { works[b] = work_on(walk[r0 + b]); }, tbb::simple_partitioner());
+    });
+    for (std::size_t b = 0; b < batch && giving < o.models; ++b) {
+      const std::size_t r = r0 + b;
+      const int mi = walk[r];
+      const SuggestionModel& m = library.model(mi);
+      ModelWork& w = works[b];
+      no_segments += w.unusable == 1;
+      no_local += w.unusable == 2;
+      SuggestModelReport report;
+      report.model_index = mi;
+      report.model_rank = static_cast<int>(r) + 1;
+      std::vector<Suggestion> fresh;
+      for (Candidate& c : w.cands) {
         if (static_cast<int>(fresh.size()) >= o.max_per_model) break;
-        Suggestion sg;
-        sg.signature = segment_signature(m.samples, m.sample_segment, s);
-        if (sg.signature.empty()) continue;
         // Duplicates of earlier suggestions (this model's or earlier models') are dropped.
-        bool dup = max_similarity(sg.signature, fb.disliked) >= o.duplicate_similarity;
+        bool dup = max_similarity(c.signature, fb.disliked) >= o.duplicate_similarity;
         for (const auto* list : {&result.suggestions, &fresh})
           for (const Suggestion& e : *list)
-            dup = dup || signature_similarity(sg.signature, e.signature) >= o.duplicate_similarity;
+            dup = dup || signature_similarity(c.signature, e.signature) >= o.duplicate_similarity;
         if (dup) continue;
+        Suggestion sg;
+        sg.signature = std::move(c.signature);
         sg.model_index = mi;
         sg.model_id = index.models()[static_cast<std::size_t>(mi)].id;
-        sg.segment = s;
-        sg.id = std::to_string(sg.model_id) + "." + std::to_string(s);
-        sg.score = mean;
-        sg.novelty = std::clamp(1.0f - mean / top, 0.0f, 1.0f);
+        sg.segment = c.segment;
+        sg.id = std::to_string(sg.model_id) + "." + std::to_string(c.segment);
+        sg.score = c.mean;
+        sg.novelty = std::clamp(1.0f - c.mean / w.top, 0.0f, 1.0f);
         sg.retrieval_similarity = sim[static_cast<std::size_t>(mi)];
         sg.model_rank = report.model_rank;
-        sg.share = m.segment_share[static_cast<std::size_t>(s)];
-        sg.rank_score = sg.novelty * sg.retrieval_similarity;
+        sg.share = m.segment_share[static_cast<std::size_t>(c.segment)];
+        switch (o.rank_mode) {
+          case 1:  // walk order first, then novelty within a model
+            sg.rank_score = 1.0f / static_cast<float>(report.model_rank) + 1e-3f * sg.novelty;
+            break;
+          case 2:  // novelty, discounted by walk position
+            sg.rank_score = sg.novelty / (1.0f + 0.25f * static_cast<float>(report.model_rank - 1));
+            break;
+          case 3:  // position within its model first, then walk order
+            // (positive, so the feedback factors below move it the right way)
+            sg.rank_score = static_cast<float>(std::max(1, o.max_per_model) - static_cast<int>(fresh.size())) +
+                            0.5f / static_cast<float>(report.model_rank);
+            break;
+          default:
+            sg.rank_score = sg.novelty * sg.retrieval_similarity;
+        }
         if (!fb.liked.empty()) sg.rank_score *= 1.0f + o.feedback_weight * max_similarity(sg.signature, fb.liked);
         if (!fb.disliked.empty())
           sg.rank_score *= std::max(0.0f, 1.0f - o.feedback_weight * max_similarity(sg.signature, fb.disliked));
         for (int f = 0; f < static_cast<int>(m.face_segment.size()); ++f)
-          if (m.face_segment[static_cast<std::size_t>(f)] == s) sg.faces.push_back(f);
+          if (m.face_segment[static_cast<std::size_t>(f)] == c.segment) sg.faces.push_back(f);
         fresh.push_back(std::move(sg));
       }
+      report.suggestions = static_cast<int>(fresh.size());
+      report.ms = w.ms;
+      if (stream) stream(report, fresh);
+      if (!fresh.empty()) ++giving;
+      result.models.push_back(report);
+      for (auto& s : fresh) result.suggestions.push_back(std::move(s));
     }
-    report.suggestions = static_cast<int>(fresh.size());
-    report.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tm).count();
-    if (stream) stream(report, fresh);
-    if (!fresh.empty()) ++giving;
-    result.models.push_back(report);
-    for (auto& s : fresh) result.suggestions.push_back(std::move(s));
+    r0 += batch;
   }
   std::stable_sort(result.suggestions.begin(), result.suggestions.end(),
                    [](const Suggestion& a, const Suggestion& b) { return a.rank_score > b.rank_score; });
   for (std::size_t k = 0; k < result.suggestions.size(); ++k) result.suggestions[k].rank = static_cast<int>(k) + 1;
-  if (result.suggestions.empty())
+  if (result.suggestions.empty() && result.models.empty())
+    result.reason = "no library model to suggest from (the only models were left out)";
+  else if (result.suggestions.empty() && no_segments == static_cast<int>(result.models.size()))
+    result.reason = "the library's models have no segments yet (index the library again to segment them)";
+  else if (result.suggestions.empty() && no_local + no_segments == static_cast<int>(result.models.size()))
+    result.reason = "the library's local signatures are missing or were computed with other settings (index it again)";
+  else if (result.suggestions.empty())
     result.reason = "no retrieved model has a segment that the query lacks (" + std::to_string(result.models.size()) +
                     " models examined)";
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

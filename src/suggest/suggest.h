@@ -20,7 +20,12 @@ namespace inspire {
 struct SuggestOptions {
   int models = 12;              // library models that must give suggestions (paper: 12)
   int max_models_scanned = 60;  // give up after this many retrieved models
-  float lambda = 0.3f;          // MMR diversity of the retrieval list (paper: 0.3)
+  // MMR diversity of the retrieval list. Paper: 0.3. Measured on LPSB part completion (304
+  // models, 100 tests, ranking kRoundRobin, pool 24): lambda 0.7 gives hit@4 / hit@12 /
+  // novelty@12 0.54 / 0.65 / 0.67; lambda 0.3 0.46 / 0.60 / 0.71; lambda 1 with one suggestion
+  // per model 0.49 / 0.66 / 0.63;
+  // the paper's 0.3 over a 60-model pool with the old ranking 0.23 / 0.47 / 0.78.
+  float lambda = 0.7f;
   // A segment is a suggestion when its mean correspondence score is below
   // relative_threshold times the mean score of the model's best-matched segment. The paper
   // says only "below a threshold"; scores differ in level from model to model (a model of
@@ -36,6 +41,16 @@ struct SuggestOptions {
   std::vector<std::string> fewer_like;  // suggestion ids: suppress suggestions similar to these
   float feedback_weight = 1.0f;     // strength of more_like / fewer_like on the ranking
   std::int64_t exclude_model = -1;  // leave this library model out (evaluation)
+  // Retrieved models MMR may reorder (0: max_models_scanned); the rest follow by similarity.
+  // 24 (twice a page of models) keeps the walk among the relevant head of the ranking: with
+  // lambda 0.3 and the old ranking, pool 60 -> 24 took hit@12 0.47 -> 0.54 (LPSB, 100 tests).
+  int pool = 24;
+  // How the page is ordered: 0 novelty x retrieval similarity (the first version); 1 walk
+  // order, then novelty within a model; 2 novelty discounted by walk position; 3 round robin:
+  // every model's most novel suggestion in walk order, then every model's second, ... (default:
+  // hit@4 0.23 -> 0.54 against mode 0 on LPSB, see lambda).
+  int rank_mode = 3;
+  int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
   LocalSignatureOptions local;      // must match the library's local signatures
 };

@@ -86,6 +86,10 @@ TEST(LoadMesh, BadInputsGiveClearErrors) {
   std::string junk(4096, '\0');
   for (size_t i = 0; i < junk.size(); ++i) junk[i] = static_cast<char>((i * 7919) % 251);
   EXPECT_FALSE(error_of(temp_file("junk.glb", junk)).empty());
+  // A PLY header cut before end_header (Assimp alone would never return on it).
+  EXPECT_NE(error_of(temp_file("cut.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"))
+                .find("end_header"),
+            std::string::npos);
 }
 
 TEST(LoadMesh, FaceLimitIsEnforced) {

@@ -179,3 +179,153 @@ TEST(Suggest, BadIdsAndEmptyLibrary) {
   EXPECT_TRUE(r.suggestions.empty());
   EXPECT_FALSE(r.reason.empty());
 }
+
+// ---------------------------------------------------------------------------------------------
+// Bad and degenerate input: each gives a clear answer (suggestions, or none with a reason).
+
+namespace {
+
+SuggestionLibrary single_model_library(const Built& b, int i) {
+  std::vector<ModelRecord> records = {b.library->index().models()[static_cast<std::size_t>(i)]};
+  return SuggestionLibrary(LibraryIndex::from_signatures(records, {b.library->index().d3(i)}, {b.library->index().d2(i)}),
+                           {b.library->model(i)});
+}
+
+Mesh flat_quad() {
+  Mesh q;
+  q.V.resize(4, 3);
+  q.V << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  q.F.resize(2, 3);
+  q.F << 0, 1, 2, 0, 2, 3;
+  q.face_node.assign(2, 0);
+  q.nodes = {"quad"};
+  return q;
+}
+
+}  // namespace
+
+TEST(Suggest, QueryWithFewerFacesThanSamples) {
+  // A tetrahedron: 4 faces, 2000 samples. The pipeline samples it like any shape.
+  Mesh q;
+  q.V.resize(4, 3);
+  q.V << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  q.F.resize(4, 3);
+  q.F << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  q.face_node.assign(4, 0);
+  q.nodes = {"tet"};
+  ASSERT_LT(q.num_faces(), 2000);
+  const SuggestResult r = suggest_for(q);
+  EXPECT_FALSE(r.models.empty());
+  EXPECT_TRUE(!r.suggestions.empty() || !r.reason.empty());
+  for (const Suggestion& s : r.suggestions) {
+    EXPECT_FALSE(s.faces.empty());
+    EXPECT_GE(s.novelty, 0.0f);
+    EXPECT_LE(s.novelty, 1.0f);
+  }
+}
+
+TEST(Suggest, SingleFlatQuadQuery) {
+  // No volume: SDF rays find no opposite side. Still an answer, never a crash.
+  const SuggestResult r = suggest_for(flat_quad());
+  EXPECT_TRUE(!r.suggestions.empty() || !r.reason.empty());
+  for (const Suggestion& s : r.suggestions) EXPECT_GE(s.rank, 1);
+}
+
+TEST(Suggest, LibraryWithOneModel) {
+  const Built& b = library();
+  // Index 3 is the first chair (Airplane x3, then Chair x3).
+  const SuggestionLibrary one = single_model_library(b, 3);
+  SuggestOptions o;
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  // The chair without its legs gets its legs back from the only model...
+  const SuggestResult r = suggest(prepare_query(analyze_mesh(without_label(b.meshes[3], b.labels[3], "leg"), ao), o), one, o);
+  ASSERT_EQ(r.models.size(), 1u);
+  bool legs = false;
+  for (const Suggestion& s : r.suggestions) {
+    EXPECT_EQ(s.model_index, 0);
+    legs = legs || label_share({b.labels[3]}, s, "leg") > 0.8;
+  }
+  EXPECT_TRUE(legs) << r.suggestions.size() << " suggestions; " << r.reason;
+  // ... and the whole chair gets nothing from itself.
+  const SuggestResult same = suggest(prepare_query(analyze_mesh(b.meshes[3], ao), o), one, o);
+  EXPECT_TRUE(same.suggestions.empty());
+  EXPECT_FALSE(same.reason.empty());
+  // Leaving the only model out leaves nothing to suggest from.
+  o.exclude_model = one.index().models()[0].id;
+  const SuggestResult none = suggest(prepare_query(analyze_mesh(b.meshes[0], ao), o), one, o);
+  EXPECT_TRUE(none.suggestions.empty());
+  EXPECT_FALSE(none.reason.empty());
+}
+
+TEST(Suggest, LibraryWhoseModelsHaveNoSegmentsYet) {
+  const Built& b = library();
+  std::vector<SuggestionModel> models;
+  for (int i = 0; i < b.library->size(); ++i) {
+    SuggestionModel m = b.library->model(i);
+    m.face_segment.clear();
+    m.sample_segment.clear();
+    finish_segment_stats(m);
+    ASSERT_EQ(m.num_segments, 0);
+    models.push_back(std::move(m));
+  }
+  std::vector<Signature> d3, d2;
+  for (int i = 0; i < b.library->size(); ++i) {
+    d3.push_back(b.library->index().d3(i));
+    d2.push_back(b.library->index().d2(i));
+  }
+  const SuggestionLibrary unsegmented(LibraryIndex::from_signatures(b.library->index().models(), d3, d2), std::move(models));
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  const SuggestResult r =
+      suggest(prepare_query(analyze_mesh(without_label(b.meshes[3], b.labels[3], "leg"), ao)), unsegmented);
+  EXPECT_TRUE(r.suggestions.empty());
+  EXPECT_NE(r.reason.find("segment"), std::string::npos) << r.reason;
+  // Feedback ids name segments, which these models do not have.
+  SuggestOptions o;
+  o.more_like = {"1.0"};
+  EXPECT_THROW(suggest(prepare_query(analyze_mesh(b.meshes[0], ao), o), unsegmented, o), InputError);
+}
+
+TEST(Suggest, NonexistentSuggestionIdIsAClearError) {
+  const Built& b = library();
+  SuggestOptions o;
+  o.fewer_like = {"12345.0"};
+  try {
+    suggest_for(b.meshes[0], o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("12345.0"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Suggest, ResultDoesNotDependOnThreads) {
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
+  SuggestOptions one;
+  one.threads = 1;
+  SuggestOptions two = one;
+  two.threads = 2;
+  const SuggestResult r1 = suggest_for(q, one), r2 = suggest_for(q, two);
+  ASSERT_EQ(r1.suggestions.size(), r2.suggestions.size());
+  for (std::size_t k = 0; k < r1.suggestions.size(); ++k) EXPECT_EQ(r1.suggestions[k].id, r2.suggestions[k].id);
+}
+
+TEST(Suggest, StreamsEachModelInWalkOrder) {
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
+  std::vector<int> ranks;
+  std::size_t streamed = 0;
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  SuggestOptions o;
+  const SuggestResult r = suggest(prepare_query(analyze_mesh(q, ao), o), *b.library, o,
+                                  [&](const SuggestModelReport& m, const std::vector<Suggestion>& s) {
+                                    ranks.push_back(m.model_rank);
+                                    streamed += s.size();
+                                    EXPECT_EQ(static_cast<int>(s.size()), m.suggestions);
+                                  });
+  ASSERT_EQ(ranks.size(), r.models.size());
+  for (std::size_t k = 0; k < ranks.size(); ++k) EXPECT_EQ(ranks[k], static_cast<int>(k) + 1);
+  EXPECT_EQ(streamed, r.suggestions.size());
+}

@@ -1,0 +1,69 @@
+// inspire serve
+#include <CLI/CLI.hpp>
+
+#include <csignal>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include "cli/subcommands.h"
+#include "server/server.h"
+
+namespace inspire {
+
+namespace {
+
+struct ServeArgs {
+  std::vector<std::string> libraries;
+  std::string host = "127.0.0.1";
+  int port = 8080;
+  std::string web, watch;
+  long long max_upload_mb = 64;
+  int models = 12;
+  bool quiet = false;
+};
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+int run_serve(const ServeArgs& a) {
+  ServerOptions o;
+  for (const auto& l : a.libraries) o.libraries.emplace_back(l);
+  o.host = a.host;
+  o.port = a.port;
+  o.web_root = a.web;
+  o.watch_folder = a.watch;
+  o.max_upload_bytes = static_cast<std::size_t>(a.max_upload_mb) << 20;
+  o.models = a.models;
+  o.quiet = a.quiet;
+  Server server(o);
+  server.start();
+  std::printf("inspire serve: open %s  (libraries:", server.url().c_str());
+  for (const auto& l : a.libraries) std::printf(" %s", l.c_str());
+  std::printf("%s%s; Ctrl-C stops)\n", a.watch.empty() ? "" : "; watching ", a.watch.c_str());
+  std::fflush(stdout);
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  while (!g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::printf("inspire serve: stopping\n");
+  server.stop();
+  return 0;
+}
+
+}  // namespace
+
+void register_serve_commands(CLI::App& app, Action& action) {
+  auto sa = std::make_shared<ServeArgs>();
+  CLI::App* s = app.add_subcommand("serve", "Run the interactive tool: a local web UI over the suggestion engine");
+  s->add_option("--library,-l", sa->libraries, "Library file (repeat for several libraries)")->required();
+  s->add_option("--port,-p", sa->port, "Port (0 = any free port)")->check(CLI::Range(0, 65535));
+  s->add_option("--host", sa->host, "Address to bind (default loopback only)");
+  s->add_option("--web", sa->web, "Folder of the built web UI (default: <folder of inspire>/web)");
+  s->add_option("--watch", sa->watch, "Folder whose mesh files the UI can follow and reload when saved");
+  s->add_option("--max-upload-mb", sa->max_upload_mb, "Largest accepted upload in MB")->check(CLI::Range(1, 4096));
+  s->add_option("--models", sa->models, "Library models per suggestion page (paper: 12)")->check(CLI::Range(1, 60));
+  s->add_flag("--quiet", sa->quiet, "No request log");
+  s->callback([&action, sa] { action = [sa] { return run_serve(*sa); }; });
+}
+
+}  // namespace inspire

@@ -1,0 +1,63 @@
+// `inspire serve`: the interactive tool of the paper (section 4.2, Figure 5, "InspireMe") as a
+// local web application. A JSON HTTP API over the engine (query upload, suggestion batches
+// streamed as server-sent events model by model, placement, gluing, mirror, remesh, undo /
+// redo, feedback, export), per-browser sessions, several libraries at once, a watched folder,
+// and the built web UI as static files. Routes: see docs/ARCHITECTURE.md "Server and web UI".
+//
+// Every bad request gets a 4xx JSON body {"error": "..."}; nothing a client sends stops the
+// server. It serves only its own static folder and the models of the libraries it was given
+// (by id, never by path).
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace inspire {
+
+struct ServerOptions {
+  std::vector<std::filesystem::path> libraries;  // library files (at least one); names are their stems
+  std::string host = "127.0.0.1";        // bind address (loopback unless told otherwise)
+  int port = 8080;                       // 0 = any free port (read it back with Server::port())
+  std::filesystem::path web_root;        // the built web UI; empty = <folder of the executable>/web
+  std::filesystem::path watch_folder;    // folder whose mesh files the UI can follow (empty = off)
+  std::size_t max_upload_bytes = 64u << 20;  // larger requests get 413 with a JSON message
+  int threads = 48;                      // HTTP worker threads (each open event stream holds one)
+  int max_compute = 0;                   // suggestion computations at once (0 = hardware threads)
+  int max_sessions = 256;                // beyond this the least recently used session is dropped
+  int models = 12;                       // default models per page (paper: 12)
+  double watch_interval_s = 0.5;         // poll period of the watched folder
+  bool quiet = false;                    // no request log on stderr
+};
+
+// Owns the loaded libraries, the session registry, the watched folder and the HTTP server with
+// its worker threads. start() and stop() are called from one controlling thread; requests are
+// served concurrently by the worker pool (the libraries are immutable, sessions lock
+// themselves, shared caches take their own mutexes).
+class Server {
+ public:
+  // Loads the libraries. Throws InputError for a missing, damaged or empty library, a
+  // watch folder that does not exist, or a web root without index.html.
+  explicit Server(ServerOptions options);
+  ~Server();  // stops
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Binds and serves on a background thread; returns the bound port. Throws InputError when
+  // the address cannot be bound.
+  int start();
+  // Stops accepting, ends open event streams, joins the threads. Idempotent.
+  void stop();
+  // Blocks until stop() is called from another thread (or the server fails).
+  void wait();
+  int port() const;
+  std::string url() const;  // http://host:port/
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace inspire

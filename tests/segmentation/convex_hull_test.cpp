@@ -1,0 +1,68 @@
+// Convex hulls (Qhull) and depths inside them.
+#include "segmentation/convex_hull.h"
+
+#include <gtest/gtest.h>
+
+#include <numeric>
+#include <random>
+
+namespace inspire {
+namespace {
+
+MatX3f cube_points(int extra, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  MatX3f p(8 + extra, 3);
+  for (int i = 0; i < 8; ++i) p.row(i) = Vec3(static_cast<float>(i & 1), static_cast<float>((i >> 1) & 1), static_cast<float>((i >> 2) & 1));
+  for (int i = 0; i < extra; ++i) p.row(8 + i) = Vec3(u(rng), u(rng), u(rng));
+  return p;
+}
+
+std::vector<int> all(int n) {
+  std::vector<int> v(static_cast<std::size_t>(n));
+  std::iota(v.begin(), v.end(), 0);
+  return v;
+}
+
+TEST(ConvexHull, UnitCube) {
+  const MatX3f p = cube_points(50, 1);
+  const ConvexHull h = convex_hull(p, all(static_cast<int>(p.rows())));
+  ASSERT_TRUE(h.valid);
+  EXPECT_NEAR(h.volume, 1.0, 1e-6);
+  EXPECT_NEAR(h.area, 6.0, 1e-6);
+  EXPECT_EQ(h.vertices.size(), 8u);  // interior points are not hull vertices
+  for (int v : h.vertices) EXPECT_LT(v, 8);
+  EXPECT_NEAR(h.depth(Vec3(0.5f, 0.5f, 0.5f)), 0.5, 1e-6);
+  EXPECT_NEAR(h.depth(Vec3(0.1f, 0.5f, 0.5f)), 0.1, 1e-6);
+  EXPECT_LT(h.depth(Vec3(2, 0.5f, 0.5f)), 0.0);
+  // Facing depth: a normal towards the nearest facet (x = 0, outward -x) counts, away does not.
+  EXPECT_NEAR(h.facing_depth(Vec3(0.1f, 0.5f, 0.5f), Vec3(-1, 0, 0)), 0.1, 1e-6);
+  EXPECT_EQ(h.facing_depth(Vec3(0.1f, 0.5f, 0.5f), Vec3(1, 0, 0)), 0.0);
+}
+
+TEST(ConvexHull, SubsetIndicesReferToTheCallersRows) {
+  const MatX3f p = cube_points(20, 2);
+  std::vector<int> sub = {8, 9, 10, 11, 12, 13, 14, 15, 16, 17};
+  const ConvexHull h = convex_hull(p, sub);
+  ASSERT_TRUE(h.valid);
+  for (int v : h.vertices) EXPECT_TRUE(v >= 8 && v <= 17);
+  EXPECT_LT(h.volume, 1.0);
+}
+
+TEST(ConvexHull, DegenerateInputIsNotValid) {
+  MatX3f flat(20, 3);
+  for (int i = 0; i < 20; ++i) flat.row(i) = Vec3(static_cast<float>(i % 5), static_cast<float>(i / 5), 0);
+  EXPECT_FALSE(convex_hull(flat, all(20)).valid);
+  EXPECT_FALSE(convex_hull(flat, {0, 1, 2}).valid);
+  const MatX3f same = MatX3f::Ones(10, 3);
+  EXPECT_FALSE(convex_hull(same, all(10)).valid);
+  MatX3f line(10, 3);
+  for (int i = 0; i < 10; ++i) line.row(i) = Vec3(static_cast<float>(i), 0, 0);
+  const ConvexHull h = convex_hull(line, all(10));
+  EXPECT_FALSE(h.valid);
+  EXPECT_EQ(h.vertices.size(), 10u);
+  EXPECT_EQ(h.facing_depth(Vec3(0, 0, 0), Vec3(1, 0, 0)), 0.0);
+}
+
+}  // namespace
+}  // namespace inspire
