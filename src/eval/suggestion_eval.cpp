@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "eval/labeled_model.h"
 #include "io/load_mesh.h"
+#include "library/store.h"
 #include "library/indexer.h"
 #include "sampling/sample_surface.h"
 
@@ -37,18 +38,39 @@ struct Test {
   int label;
 };
 
-}  // namespace
+// Majority ground-truth label (by area) of every segment of a library model.
+std::vector<int> segment_majority(const Model& p, const SuggestionModel& sm) {
+  std::vector<std::vector<double>> a(static_cast<std::size_t>(sm.num_segments), std::vector<double>(p.labels.names.size(), 0.0));
+  for (int f = 0; f < p.mesh.num_faces() && f < static_cast<int>(sm.face_segment.size()); ++f) {
+    const int seg = sm.face_segment[static_cast<std::size_t>(f)];
+    if (seg >= 0 && seg < sm.num_segments)
+      a[static_cast<std::size_t>(seg)][static_cast<std::size_t>(p.labels.face_label[static_cast<std::size_t>(f)])] += p.area[static_cast<std::size_t>(f)];
+  }
+  std::vector<int> out;
+  for (const auto& v : a) out.push_back(static_cast<int>(std::max_element(v.begin(), v.end()) - v.begin()));
+  return out;
+}
 
-SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionEvalOptions& o, const ProgressFn& progress) {
-  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a folder");
-  std::vector<fs::path> files;
-  for (const fs::path& f : collect_mesh_files({dir}))
-    if (fs::exists(labels_path_for(f))) files.push_back(f);
-  if (files.empty()) throw InputError(dir.string() + ": no meshes with <id>_labels.txt found");
-  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+Model read_model(const fs::path& file) {
+  Model m;
+  m.path = file;
+  m.cls = file.parent_path().filename().string();
+  m.mesh = load_mesh(file).mesh;
+  m.labels = read_face_labels(labels_path_for(file), m.mesh.num_faces());
+  m.area = face_areas(m.mesh);
+  return m;
+}
 
-  // 1. The library: every model analyzed with segmentation and local signatures.
+struct BuiltLibrary {
+  std::vector<Model> models;                 // models[i] is library model i
+  std::unique_ptr<SuggestionLibrary> library;
+  double seconds_per_model = 0;              // analysis (0 for a stored library)
+  int samples = 0;                           // samples per model of the library (0: analysis default)
+};
+
+// Analyzes every labeled model of the folder (segmentation and local signatures included).
+BuiltLibrary analyze_folder(const std::vector<fs::path>& files, const SuggestionEvalOptions& o, const ProgressFn& progress,
+                            std::size_t total) {
   AnalyzeOptions ao = o.analyze;
   ao.library_stages = true;
   ao.parallel = false;
@@ -57,21 +79,16 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   std::atomic<std::size_t> done{0};
   tbb::parallel_for(std::size_t{0}, files.size(), [&](std::size_t i) {
     try {
-      Model m;
-      m.path = files[i];
-      m.cls = files[i].parent_path().filename().string();
-      m.mesh = load_mesh(files[i]).mesh;
-      m.labels = read_face_labels(labels_path_for(files[i]), m.mesh.num_faces());
-      m.area = face_areas(m.mesh);
+      Model m = read_model(files[i]);
       ShapeAnalysis a = analyze_mesh(m.mesh, ao);
       a.mesh = Mesh();
       analyses[i] = std::move(a);
       models[i] = std::move(m);
     } catch (const std::exception&) {
     }
-    if (progress) progress(++done, files.size());
+    if (progress) progress(++done, total);
   });
-  std::vector<Model> lib_models;
+  BuiltLibrary b;
   std::vector<ModelRecord> records;
   std::vector<Signature> d3, d2;
   std::vector<SuggestionModel> sms;
@@ -95,16 +112,80 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     finish_segment_stats(sm);
     sms.push_back(std::move(sm));
     secs += a.seconds;
-    lib_models.push_back(std::move(*models[i]));
+    b.models.push_back(std::move(*models[i]));
   }
+  b.seconds_per_model = b.models.empty() ? 0 : secs / static_cast<double>(b.models.size());
+  b.library = std::make_unique<SuggestionLibrary>(LibraryIndex::from_signatures(records, d3, d2), std::move(sms));
+  return b;
+}
+
+// The library as indexed in `o.library`; its models must be exactly the folder's labeled meshes.
+BuiltLibrary stored_library(const std::vector<fs::path>& files, const SuggestionEvalOptions& o, const ProgressFn& progress,
+                            std::size_t total) {
+  const LibraryStore store = LibraryStore::open(o.library, OpenMode::kReadOnly);
+  BuiltLibrary b;
+  b.library = std::make_unique<SuggestionLibrary>(SuggestionLibrary::load(store));
+  if (auto n = store.meta_get("samples")) b.samples = std::stoi(*n);
+  std::map<fs::path, std::size_t> by_path;
+  for (std::size_t i = 0; i < files.size(); ++i) by_path[fs::weakly_canonical(files[i])] = i;
+  const SuggestionLibrary& lib = *b.library;
+  std::vector<std::size_t> file_of(static_cast<std::size_t>(lib.size()));
+  std::set<std::size_t> covered;
+  for (int i = 0; i < lib.size(); ++i) {
+    const fs::path p = fs::weakly_canonical(lib.index().models()[static_cast<std::size_t>(i)].path);
+    const auto it = by_path.find(p);
+    if (it == by_path.end())
+      throw InputError(o.library.string() + ": model " + p.string() + " is not a labeled mesh of the evaluated folder");
+    file_of[static_cast<std::size_t>(i)] = it->second;
+    covered.insert(it->second);
+  }
+  if (covered.size() != files.size())
+    throw InputError(o.library.string() + ": " + std::to_string(files.size() - covered.size()) +
+                     " labeled meshes of the folder are not in the library (or lack segments and local signatures); "
+                     "run `inspire index` on the folder first");
+  std::vector<std::optional<Model>> models(static_cast<std::size_t>(lib.size()));
+  std::atomic<std::size_t> done{0};
+  tbb::parallel_for(std::size_t{0}, models.size(), [&](std::size_t i) {
+    models[i] = read_model(files[file_of[i]]);
+    if (progress) progress(++done, total);
+  });
+  for (auto& m : models) b.models.push_back(std::move(*m));
+  return b;
+}
+
+}  // namespace
+
+SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionEvalOptions& o, const ProgressFn& progress) {
+  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a folder");
+  std::vector<fs::path> files;
+  for (const fs::path& f : collect_mesh_files({dir}))
+    if (fs::exists(labels_path_for(f))) files.push_back(f);
+  if (files.empty()) throw InputError(dir.string() + ": no meshes with <id>_labels.txt found");
+  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
+
+  // 1. The library: every model analyzed with segmentation and local signatures (or read from
+  // an indexed library of the folder).
+  const BuiltLibrary built = o.library.empty() ? analyze_folder(files, o, progress, files.size())
+                                               : stored_library(files, o, progress, files.size());
+  const std::vector<Model>& lib_models = built.models;
+  const SuggestionLibrary& library = *built.library;
   SuggestionEvalResult res;
   res.library_models = static_cast<int>(lib_models.size());
-  res.index_s_per_model = lib_models.empty() ? 0 : secs / static_cast<double>(lib_models.size());
-  const SuggestionLibrary library(LibraryIndex::from_signatures(records, d3, d2), std::move(sms));
+  res.index_s_per_model = built.seconds_per_model;
+  std::vector<std::vector<int>> majority;
+  for (int i = 0; i < library.size(); ++i)
+    majority.push_back(segment_majority(lib_models[static_cast<std::size_t>(i)], library.model(i)));
 
   // 2. The tests: (model, label) with the label covering 2%-50% of the model's area.
   std::vector<Test> tests;
-  for (int mi = 0; mi < static_cast<int>(lib_models.size()); ++mi) {
+  // In file order, whatever the library's order, so that --max-queries picks the same tests.
+  std::vector<int> by_path(lib_models.size());
+  std::iota(by_path.begin(), by_path.end(), 0);
+  std::sort(by_path.begin(), by_path.end(), [&](int a, int b) {
+    return lib_models[static_cast<std::size_t>(a)].path < lib_models[static_cast<std::size_t>(b)].path;
+  });
+  for (int mi : by_path) {
     const Model& m = lib_models[static_cast<std::size_t>(mi)];
     std::vector<double> share(m.labels.names.size(), 0.0);
     double total = 0;
@@ -143,6 +224,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   AnalyzeOptions qo = o.analyze;
   qo.library_stages = false;
   qo.parallel = true;
+  if (built.samples > 0) qo.sampling.count = built.samples;
+  std::map<std::string, int> misses;
   for (std::size_t t = 0; t < tests.size(); ++t) {
     const Model& m = lib_models[static_cast<std::size_t>(tests[t].model)];
     const std::string& cut_label = m.labels.names[static_cast<std::size_t>(tests[t].label)];
@@ -160,7 +243,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     q.face_node.assign(keep.size(), 0);
     q.nodes = {"query"};
     SuggestOptions so = o.suggest;
-    so.exclude_model = records[static_cast<std::size_t>(tests[t].model)].id;
+    so.exclude_model = library.index().models()[static_cast<std::size_t>(tests[t].model)].id;
     const auto t0 = std::chrono::steady_clock::now();
     SuggestResult r;
     try {
@@ -180,6 +263,49 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
       pur += purity;
       ++pur_n;
     }
+    int hit_rank = 0;
+    for (std::size_t k = 0; k < r.suggestions.size() && hit_rank == 0; ++k) {
+      double purity = 0;
+      const std::string lab = label_of(r.suggestions[k], &purity);
+      if (lib_models[static_cast<std::size_t>(r.suggestions[k].model_index)].cls == m.cls && lab == cut_label)
+        hit_rank = static_cast<int>(k) + 1;
+    }
+    // Why it missed (see SuggestionEvalResult::misses).
+    std::string miss;
+    int same_class = 0, with_part = 0;
+    for (const SuggestModelReport& mr : r.models) {
+      if (mr.suggestions == 0 || lib_models[static_cast<std::size_t>(mr.model_index)].cls != m.cls) continue;
+      ++same_class;
+      const SuggestionModel& sm = library.model(mr.model_index);
+      const Model& p = lib_models[static_cast<std::size_t>(mr.model_index)];
+      const auto& maj = majority[static_cast<std::size_t>(mr.model_index)];
+      bool has = false;
+      for (int seg = 0; seg < sm.num_segments; ++seg) {
+        const float share = sm.segment_share[static_cast<std::size_t>(seg)];
+        has = has || (p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(seg)])] == cut_label &&
+                      share >= o.suggest.min_segment_share && share <= o.suggest.max_segment_share);
+      }
+      with_part += has;
+    }
+    if (!hit12) {
+      miss = same_class == 0 ? "retrieval" : with_part == 0 ? "segmentation" : hit_rank == 0 ? "threshold" : "ranking";
+      ++misses[miss];
+    }
+    if (o.per_test) {
+      nlohmann::json page = nlohmann::json::array();
+      for (const Suggestion& sg : r.suggestions) {
+        double purity = 0;
+        const std::string lab = label_of(sg, &purity);
+        const bool same = lib_models[static_cast<std::size_t>(sg.model_index)].cls == m.cls;
+        page.push_back({{"id", sg.id}, {"model_rank", sg.model_rank}, {"novelty", sg.novelty}, {"score", sg.score},
+                        {"share", sg.share}, {"similarity", sg.retrieval_similarity}, {"same_class", same},
+                        {"label", lab}, {"right", same && lab == cut_label}, {"on_query", remaining.count(lab) > 0},
+                        {"purity", purity}});
+      }
+      res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},
+                           {"miss", miss}, {"models_examined", r.models.size()}, {"same_class_models", same_class},
+                           {"same_class_models_with_part", with_part}, {"suggestions", page}});
+    }
     h4 += hit4;
     h12 += hit12;
     nsug += static_cast<double>(r.suggestions.size());
@@ -189,6 +315,9 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     pc[2] += 1;
     if (progress) progress(files.size() + t + 1, files.size() + tests.size());
   }
+  res.misses = nlohmann::json::object();
+  for (const auto& [k, v] : misses) res.misses[k] = v;
+  if (res.tests.is_null()) res.tests = nlohmann::json::array();
   res.count = static_cast<int>(tests.size());
   if (res.count > 0) {
     res.hit_at_4 = h4 / res.count;
@@ -206,11 +335,14 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
 }
 
 nlohmann::json to_json(const SuggestionEvalResult& r) {
-  return {{"hit_at_4", r.hit_at_4},         {"hit_at_12", r.hit_at_12},
+  nlohmann::json j = {{"hit_at_4", r.hit_at_4},         {"hit_at_12", r.hit_at_12},
           {"novelty_at_12", r.novelty_at_12}, {"purity", r.purity},
           {"seconds_per_query", r.seconds_per_query}, {"mean_suggestions", r.mean_suggestions},
           {"count", r.count},               {"library_models", r.library_models},
-          {"index_s_per_model", r.index_s_per_model}, {"per_class", r.per_class}};
+          {"index_s_per_model", r.index_s_per_model}, {"per_class", r.per_class},
+          {"misses", r.misses}};
+  if (!r.tests.empty()) j["tests"] = r.tests;
+  return j;
 }
 
 }  // namespace inspire

@@ -21,6 +21,11 @@ struct SuggestionEvalOptions {
   int threads = 0;          // analysis threads (0 = all cores)
   float min_label_share = 0.02f;  // labels covering less of the model's area are not tested
   float max_label_share = 0.50f;  // ... nor more
+  // An indexed library of the same folder (`inspire index DIR`) to use instead of analyzing
+  // every model again (empty: analyze). Every labeled mesh of the folder must be in it, and
+  // nothing else. Its stored segmentation and signatures are what is measured.
+  std::filesystem::path library;
+  bool per_test = false;    // also report every test (SuggestionEvalResult::tests)
 };
 
 struct SuggestionEvalResult {
@@ -34,6 +39,12 @@ struct SuggestionEvalResult {
   int library_models = 0;
   double index_s_per_model = 0;  // library analysis incl. segmentation and local signatures
   nlohmann::json per_class;   // {"Class": {"hit_at_4", "hit_at_12", "count"}}
+  // Why tests missed, one count per missed test (hit@12): "retrieval" (no model of the query's
+  // class gave suggestions), "segmentation" (those that did have no segment whose majority
+  // label is the cut one), "threshold" (they have one, but it was not offered), "ranking" (it
+  // was offered below rank 12).
+  nlohmann::json misses;
+  nlohmann::json tests;       // with per_test: [{"model", "class", "label", "hit_rank", "miss", ...}]
 };
 
 // Throws InputError for a missing folder or one without labeled meshes.

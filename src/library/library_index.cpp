@@ -30,7 +30,7 @@ LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std
   return li;
 }
 
-LibraryIndex LibraryIndex::load(const LibraryStore& store) {
+LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep) {
   std::vector<ModelRecord> all = store.models();
   std::unordered_map<std::int64_t, std::size_t> pos;
   for (std::size_t i = 0; i < all.size(); ++i) pos[all[i].id] = i;
@@ -53,6 +53,7 @@ LibraryIndex LibraryIndex::load(const LibraryStore& store) {
   std::vector<Signature> k3, k2;
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (d3[i].empty() || d2[i].empty()) continue;  // not analyzed (yet)
+    if (keep && !keep(all[i])) continue;
     records.push_back(all[i]);
     k3.push_back(std::move(d3[i]));
     k2.push_back(std::move(d2[i]));
@@ -67,8 +68,13 @@ std::vector<float> LibraryIndex::scan(const Signature& query, bool use_d2) const
 
 std::vector<float> LibraryIndex::ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude) const {
   std::vector<float> sim = scan(query, use_d2);
-  if (use_d2 || !rerank || !d3_graph_ || sim.empty()) return sim;
-  return d3_graph_->rerank(sim, exclude);
+  if (use_d2 || !rerank) return sim;
+  return this->rerank(sim, exclude);
+}
+
+std::vector<float> LibraryIndex::rerank(const std::vector<float>& d3_scan, int exclude) const {
+  if (!d3_graph_ || d3_scan.empty()) return d3_scan;
+  return d3_graph_->rerank(d3_scan, exclude);
 }
 
 SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& query_d2,

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,9 +45,10 @@ struct SearchResult {
 // safe to call from several threads at once.
 class LibraryIndex {
  public:
-  // Loads every model of `store` that has signatures. Throws InputError when a stored
-  // signature is damaged (naming the model).
-  static LibraryIndex load(const LibraryStore& store);
+  // Loads every model of `store` that has signatures (and, when `keep` is given, for which
+  // keep(record) is true). Throws InputError when a stored signature is damaged (naming the
+  // model).
+  static LibraryIndex load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep = {});
   // Builds an index from signatures in memory (eval, tests); records may be synthetic. Both
   // build the D3 neighbourhood graph for re-ranking (n scans of the library).
   static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
@@ -63,6 +65,8 @@ class LibraryIndex {
   // (higher is better; not a similarity), leaving model index `exclude` (-1: none) out of the
   // library. With use_d2 or rerank off, the plain scan.
   std::vector<float> ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude = -1) const;
+  // The same re-ranking applied to a D3 scan already made (scan(query) of this index).
+  std::vector<float> rerank(const std::vector<float>& d3_scan, int exclude = -1) const;
   // Ranks the library by similarity to the query and diversifies the top candidates with
   // MMR (paper section 2).
   SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options) const;

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <numeric>
 #include <optional>
 
@@ -99,16 +101,28 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   const LibraryIndex& index = library.index();
   const std::vector<float> sim = index.scan(query.analysis.d3);
   std::vector<int> order;
-  for (int i = 0; i < index.size(); ++i)
+  int excluded = -1;
+  for (int i = 0; i < index.size(); ++i) {
     if (index.models()[static_cast<std::size_t>(i)].id != o.exclude_model) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
+    else excluded = i;
+  }
+  const std::vector<float> score = o.rerank ? index.rerank(sim, excluded) : sim;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)]; });
   order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
-  // MMR reorders the head of the ranking (the `pool` most similar models); the rest follow in
-  // ranking order.
+  // MMR reorders the head of the ranking (the `pool` best-ranked models); the rest follow in
+  // ranking order. Relevance stays in similarity units: the k-th model of the (re-)ranked
+  // order gets the k-th largest raw similarity (as LibraryIndex::search does).
   const std::size_t pool = std::min(order.size(), static_cast<std::size_t>(o.pool > 0 ? o.pool : o.max_models_scanned));
   std::vector<int> head(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(pool));
   std::vector<float> relevance;
-  for (int i : head) relevance.push_back(sim[static_cast<std::size_t>(i)]);
+  if (o.rerank) {
+    for (int i = 0; i < index.size(); ++i)
+      if (i != excluded) relevance.push_back(sim[static_cast<std::size_t>(i)]);
+    std::partial_sort(relevance.begin(), relevance.begin() + static_cast<std::ptrdiff_t>(pool), relevance.end(), std::greater<float>());
+    relevance.resize(pool);
+  } else {
+    for (int i : head) relevance.push_back(sim[static_cast<std::size_t>(i)]);
+  }
   MmrOptions mmr;
   mmr.lambda = o.lambda;
   mmr.count = static_cast<int>(head.size());
@@ -144,18 +158,38 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     const auto tm = std::chrono::steady_clock::now();
     ModelWork w;
     const SuggestionModel& m = library.model(mi);
+    const LocalSignatures* local = nullptr;
     if (m.num_segments == 0 || static_cast<int>(m.sample_segment.size()) != m.samples.size()) {
       w.unusable = 1;
-    } else if (m.local.size() != m.samples.size() || m.local.size() == 0 || !m.local.compatible(query.local)) {
+    } else if (local = &library.local(mi); local->size() != m.samples.size() || local->size() == 0 || !local->compatible(query.local)) {
       w.unusable = 2;
     } else {
-      const CorrespondenceResult cr = correspondence.match(m.local);  // one thread (options.threads is for the build)
+      const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
       std::vector<double> sum(static_cast<std::size_t>(m.num_segments), 0.0);
       std::vector<int> cnt(static_cast<std::size_t>(m.num_segments), 0);
+      // Which segment owns each query sample: the one of the model sample matching it best.
+      std::vector<float> owner_score;
+      std::vector<int> owner_segment;
+      if (o.claim_power > 0) {
+        owner_score.assign(static_cast<std::size_t>(query.local.size()), 0.0f);
+        owner_segment.assign(static_cast<std::size_t>(query.local.size()), -1);
+        for (int i = 0; i < m.samples.size(); ++i) {
+          const int q = cr.best_match[static_cast<std::size_t>(i)];
+          const float sc = cr.score[static_cast<std::size_t>(i)];
+          if (q >= 0 && sc > owner_score[static_cast<std::size_t>(q)]) {
+            owner_score[static_cast<std::size_t>(q)] = sc;
+            owner_segment[static_cast<std::size_t>(q)] = m.sample_segment[static_cast<std::size_t>(i)];
+          }
+        }
+      }
       for (int i = 0; i < m.samples.size(); ++i) {
         const int s = m.sample_segment[static_cast<std::size_t>(i)];
         if (s < 0 || s >= m.num_segments) continue;
-        sum[static_cast<std::size_t>(s)] += cr.score[static_cast<std::size_t>(i)];
+        float sc = cr.score[static_cast<std::size_t>(i)];
+        const int q = cr.best_match[static_cast<std::size_t>(i)];
+        if (o.claim_power > 0 && q >= 0 && owner_segment[static_cast<std::size_t>(q)] != s && owner_score[static_cast<std::size_t>(q)] > 0)
+          sc *= std::pow(sc / owner_score[static_cast<std::size_t>(q)], o.claim_power);
+        sum[static_cast<std::size_t>(s)] += sc;
         cnt[static_cast<std::size_t>(s)]++;
       }
       // Eligible segments and their mean scores; the best-matched one stands for "what the

@@ -33,6 +33,11 @@ struct SuggestOptions {
   // of the model that the query evidently has. On a chair missing its legs, the source
   // chair's legs score 0.80-0.87 of its seat's score, hence 0.9.
   float relative_threshold = 0.9f;
+  // Samples whose best query sample is better matched by a sample of another segment (the
+  // query's part "belongs" to that segment) count score * (score / owner's score)^claim_power
+  // towards their segment's mean: a missing part's samples land on query parts that other
+  // segments explain better. 0: plain mean (paper).
+  float claim_power = 0.0f;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
@@ -50,6 +55,13 @@ struct SuggestOptions {
   // every model's most novel suggestion in walk order, then every model's second, ... (default:
   // hit@4 0.23 -> 0.54 against mode 0 on LPSB, see lambda).
   int rank_mode = 3;
+  // Walk the retrieval list in the order of the neighbourhood re-ranking (search/
+  // neighbourhood_rerank.h) as `inspire search` does, instead of by raw D3 similarity (paper).
+  // Off: it helps whole-model queries (ft 0.62 -> 0.68) but not cut ones, whose neighbourhoods
+  // are those of the whole model: LPSB part completion, 100 tests, hit@4 / hit@12 / novelty@12
+  // 0.59 / 0.68 / 0.70 raw, 0.57 / 0.68 / 0.70 re-ranked (tests whose class no walked model
+  // had: 7 -> 11).
+  bool rerank = false;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
   LocalSignatureOptions local;      // must match the library's local signatures

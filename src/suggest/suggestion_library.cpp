@@ -1,13 +1,20 @@
 #include "suggest/suggestion_library.h"
 
-#include <unordered_map>
+#include <algorithm>
+#include <unordered_set>
 
 #include "core/error.h"
 #include "library/model_blobs.h"
-#include "sampling/sample_blob.h"
 #include "library/segment_labels.h"
+#include "sampling/sample_blob.h"
 
 namespace inspire {
+
+struct SuggestionLibrary::Lazy {
+  LibraryStore store;                        // own read-only handle (thread-safe)
+  std::unique_ptr<std::once_flag[]> loaded;  // per model
+  std::vector<LocalSignatures> local;        // per model, filled once under loaded[i]
+};
 
 void finish_segment_stats(SuggestionModel& m) {
   int n = 0;
@@ -27,39 +34,77 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     throw std::invalid_argument("SuggestionLibrary: one model per index entry");
 }
 
-SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store) {
-  const LibraryIndex all = LibraryIndex::load(store);
-  std::vector<ModelRecord> records;
-  std::vector<Signature> d3, d2;
-  std::vector<SuggestionModel> models;
-  int skipped = 0;
-  for (int i = 0; i < all.size(); ++i) {
-    const ModelRecord& rec = all.models()[static_cast<std::size_t>(i)];
-    const auto samples = store.get_blob(rec.id, kBlobSamples);
-    const auto local = store.get_blob(rec.id, kBlobLocal);
-    const auto segs = store.get_blob(rec.id, kBlobSegments);
-    if (!samples || !local || !segs) {
-      ++skipped;
-      continue;
+SuggestionLibrary::SuggestionLibrary(SuggestionLibrary&&) noexcept = default;
+SuggestionLibrary& SuggestionLibrary::operator=(SuggestionLibrary&&) noexcept = default;
+SuggestionLibrary::~SuggestionLibrary() = default;
+
+namespace {
+
+LocalSignatures local_from_blob(const LibraryStore& store, const ModelRecord& rec, const std::vector<std::uint8_t>& blob) {
+  try {
+    return LocalSignatures::from_bytes(blob);
+  } catch (const InputError& e) {
+    throw InputError(store.path().string() + ": model " + rec.path + ": damaged local signatures (" + e.what() + ")");
+  }
+}
+
+}  // namespace
+
+const LocalSignatures& SuggestionLibrary::local(int i) const {
+  const auto k = static_cast<std::size_t>(i);
+  if (!lazy_) return models_[k].local;
+  std::call_once(lazy_->loaded[k], [&] {
+    const ModelRecord& rec = index_.models()[k];
+    if (const auto blob = lazy_->store.get_blob(rec.id, kBlobLocal)) {
+      LocalSignatures l = local_from_blob(lazy_->store, rec, *blob);
+      if (l.size() == models_[k].samples.size()) lazy_->local[k] = std::move(l);  // else re-indexed since load
     }
+  });
+  return lazy_->local[k];
+}
+
+SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const SuggestionLibraryOptions& options) {
+  // Models missing any of the three blobs are left out of the index (built once, with its
+  // re-ranking graph, over the usable models only).
+  std::unordered_set<std::int64_t> unusable;
+  for (const char* kind : {kBlobSamples, kBlobLocal, kBlobSegments})
+    for (std::int64_t id : store.models_without(kind)) unusable.insert(id);
+  int skipped = 0;
+  LibraryIndex index = LibraryIndex::load(store, [&](const ModelRecord& rec) {
+    const bool keep = !unusable.count(rec.id);
+    skipped += !keep;
+    return keep;
+  });
+  std::vector<SuggestionModel> models;
+  models.reserve(static_cast<std::size_t>(index.size()));
+  for (const ModelRecord& rec : index.models()) {
+    const auto samples = store.get_blob(rec.id, kBlobSamples);
+    const auto segs = store.get_blob(rec.id, kBlobSegments);
+    if (!samples || !segs) throw InputError(store.path().string() + ": model " + rec.path + ": data changed while loading");
     SuggestionModel m;
     try {
       m.samples = samples_from_bytes(*samples);
-      m.local = LocalSignatures::from_bytes(*local);
       const SegmentLabels labels = segment_labels_from_bytes(*segs);
       m.face_segment = labels.face_segment;
       m.sample_segment = labels.sample_segment;
     } catch (const InputError& e) {
       throw InputError(store.path().string() + ": model " + rec.path + ": damaged data (" + e.what() + ")");
     }
+    if (!options.lazy_local) {
+      const auto local = store.get_blob(rec.id, kBlobLocal);
+      if (!local) throw InputError(store.path().string() + ": model " + rec.path + ": data changed while loading");
+      m.local = local_from_blob(store, rec, *local);
+    }
     finish_segment_stats(m);
-    records.push_back(rec);
-    d3.push_back(all.d3(i));
-    d2.push_back(all.d2(i));
     models.push_back(std::move(m));
   }
-  SuggestionLibrary lib(LibraryIndex::from_signatures(std::move(records), std::move(d3), std::move(d2)), std::move(models));
+  SuggestionLibrary lib(std::move(index), std::move(models));
   lib.skipped_ = skipped;
+  if (options.lazy_local) {
+    lib.lazy_ = std::make_unique<Lazy>(Lazy{LibraryStore::open(store.path(), OpenMode::kReadOnly),
+                                            std::make_unique<std::once_flag[]>(static_cast<std::size_t>(lib.size())),
+                                            std::vector<LocalSignatures>(static_cast<std::size_t>(lib.size()))});
+  }
   return lib;
 }
 

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -16,33 +17,52 @@ namespace inspire {
 // One library model's data for suggestions. A value type.
 struct SuggestionModel {
   SampleSet samples;                  // N samples, unit cube, with SDF
-  LocalSignatures local;              // N local signatures (descriptors/local_signature.h)
+  LocalSignatures local;              // N local signatures (descriptors/local_signature.h); empty
+                                      // in a lazily loaded library (use SuggestionLibrary::local)
   std::vector<int> face_segment;      // F segment labels of the model's faces
   std::vector<int> sample_segment;    // N segment labels of the samples
   int num_segments = 0;
   std::vector<float> segment_share;   // per segment: share of the model's surface (sample share)
 };
 
-// Owns all models' data; immutable after construction, so const methods are safe from
-// several threads at once.
+struct SuggestionLibraryOptions {
+  // Read each model's local signatures (about 1 MB stored, 10 MB unpacked) from the store the
+  // first time a query needs them instead of all at load time: one query touches 12 to 60 of
+  // the library's models, so `inspire suggest` starts in a fraction of the time and memory.
+  bool lazy_local = true;
+};
+
+// Owns all models' data (and, when lazy, its own read-only handle on the library file, which
+// must stay in place while the library is used). Immutable after construction except for the
+// lazily loaded local signatures, which are loaded once under std::call_once: every const
+// method is safe from several threads at once.
 class SuggestionLibrary {
  public:
   // Loads every model that has samples, local signatures and segments (models indexed before
   // segmentation existed are skipped and counted in skipped()). Throws InputError naming the
-  // model when a blob is damaged.
-  static SuggestionLibrary load(const LibraryStore& store);
+  // model when a blob is damaged (for lazily loaded signatures: when local() first reads it).
+  static SuggestionLibrary load(const LibraryStore& store, const SuggestionLibraryOptions& options = {});
   // From data in memory (evaluation); models[i] belongs to index.models()[i].
   SuggestionLibrary(LibraryIndex index, std::vector<SuggestionModel> models);
+  SuggestionLibrary(SuggestionLibrary&&) noexcept;
+  SuggestionLibrary& operator=(SuggestionLibrary&&) noexcept;
+  ~SuggestionLibrary();
 
   const LibraryIndex& index() const { return index_; }
   const SuggestionModel& model(int i) const { return models_[static_cast<std::size_t>(i)]; }
+  // The local signatures of model i (read from the store on first use when lazy). Empty when
+  // the model's signatures vanished from the store since load (re-indexed meanwhile).
+  const LocalSignatures& local(int i) const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
 
  private:
+  SuggestionLibrary() = default;
   LibraryIndex index_;
   std::vector<SuggestionModel> models_;
   int skipped_ = 0;
+  struct Lazy;                  // the store handle and per-model once flags
+  std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
 };
 
 // Fills num_segments and segment_share from sample_segment.

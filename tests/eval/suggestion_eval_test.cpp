@@ -7,6 +7,8 @@
 #include <filesystem>
 
 #include "core/error.h"
+#include "library/indexer.h"
+#include "synth/generator.h"
 #include "test_util.h"
 
 using namespace inspire;
@@ -45,4 +47,58 @@ TEST(SuggestionEval, PartCompletionFloorOnAnLpsbSubset) {
   constexpr double kFloor = 0.35;
   EXPECT_GE(r.hit_at_12, kFloor) << to_json(r).dump();
   std::printf("part completion on the subset: %s\n", to_json(r).dump().c_str());
+}
+
+// A library indexed from the folder gives exactly the figures of analyzing the folder (the
+// same analysis, stored), and a library of another folder is refused.
+TEST(SuggestionEval, StoredLibraryGivesTheSameFiguresAndMustMatchTheFolder) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("inspire_sugeval_stored_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  GenerateLibraryOptions g;
+  g.classes = {"Airplane", "Chair"};
+  g.models_per_class = 3;
+  generate_library(dir / "data", g);
+  IndexOptions io;
+  io.threads = 2;
+  ASSERT_EQ(index_library({dir / "data"}, dir / "lib.inspire", io).added, 6);
+  SuggestionEvalOptions o;
+  o.max_queries = 6;
+  o.threads = 2;
+  const SuggestionEvalResult analyzed = evaluate_suggestions(dir / "data", o);
+  o.library = dir / "lib.inspire";
+  o.per_test = true;
+  const SuggestionEvalResult stored = evaluate_suggestions(dir / "data", o);
+  EXPECT_EQ(stored.count, analyzed.count);
+  EXPECT_GT(stored.count, 0);
+  EXPECT_DOUBLE_EQ(stored.hit_at_12, analyzed.hit_at_12);
+  EXPECT_DOUBLE_EQ(stored.hit_at_4, analyzed.hit_at_4);
+  EXPECT_DOUBLE_EQ(stored.novelty_at_12, analyzed.novelty_at_12);
+  ASSERT_EQ(stored.tests.size(), static_cast<std::size_t>(stored.count));
+  int missed = 0;
+  for (const auto& t : stored.tests) {
+    EXPECT_TRUE(t.contains("suggestions") && t.contains("miss")) << t.dump();
+    missed += t["hit_rank"].get<int>() == 0 || t["hit_rank"].get<int>() > 12;
+  }
+  int counted = 0;
+  for (const auto& [k, v] : stored.misses.items()) counted += v.get<int>();
+  EXPECT_EQ(counted, missed);
+
+  // One more model in the folder than in the library: refused, naming the cause.
+  fs::path chair;
+  for (const auto& e : fs::directory_iterator(dir / "data" / "Chair"))
+    if (e.path().extension() == ".off") chair = e.path();
+  ASSERT_FALSE(chair.empty());
+  fs::copy_file(chair, dir / "data" / "Chair" / "9999.off");
+  fs::copy_file(chair.parent_path() / (chair.stem().string() + "_labels.txt"), dir / "data" / "Chair" / "9999_labels.txt");
+  try {
+    (void)evaluate_suggestions(dir / "data", o);
+    ADD_FAILURE() << "a library missing a model of the folder was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not in the library"), std::string::npos) << e.what();
+  }
+  // A library of models that are not in the folder: refused.
+  fs::remove_all(dir / "data" / "Airplane");
+  EXPECT_THROW((void)evaluate_suggestions(dir / "data", o), InputError);
+  fs::remove_all(dir);
 }

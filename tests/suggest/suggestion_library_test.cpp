@@ -1,0 +1,114 @@
+// SuggestionLibrary loaded from a library file: the lazily read local signatures equal the
+// eagerly read ones, give the same suggestions, and a damaged blob is an InputError naming
+// the model, raised when the blob is first needed.
+#include "suggest/suggestion_library.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <thread>
+#include <unistd.h>
+
+#include "core/error.h"
+#include "library/indexer.h"
+#include "library/model_blobs.h"
+#include "suggest/suggest.h"
+#include "synth/generator.h"
+#include "synth/off_writer.h"
+
+using namespace inspire;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Folder {
+  fs::path dir = fs::temp_directory_path() / ("inspire_sugglib_" + std::to_string(::getpid()));
+  Folder() {
+    fs::remove_all(dir);
+    for (const char* cls : {"Airplane", "Chair"})
+      for (int k = 0; k < 3; ++k) {
+        fs::create_directories(dir / "data" / cls);
+        synth::write_off(dir / "data" / cls / (std::to_string(k) + ".off"), generate_model(cls, k, 2010));
+      }
+    IndexOptions o;
+    o.threads = 2;
+    const IndexResult r = index_library({dir / "data"}, dir / "lib.inspire", o);
+    EXPECT_EQ(r.added, 6);
+  }
+  ~Folder() { fs::remove_all(dir); }
+};
+
+const Folder& folder() {
+  static Folder f;
+  return f;
+}
+
+}  // namespace
+
+TEST(SuggestionLibrary, LazyLocalSignaturesEqualEagerOnes) {
+  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  const SuggestionLibrary lazy = SuggestionLibrary::load(store);
+  SuggestionLibraryOptions eager_options;
+  eager_options.lazy_local = false;
+  const SuggestionLibrary eager = SuggestionLibrary::load(store, eager_options);
+  ASSERT_EQ(lazy.size(), 6);
+  ASSERT_EQ(eager.size(), 6);
+  EXPECT_EQ(lazy.skipped(), 0);
+  for (int i = 0; i < lazy.size(); ++i) {
+    EXPECT_TRUE(lazy.model(i).local.empty());  // not read at load time
+    ASSERT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
+    EXPECT_EQ(lazy.local(i).to_bytes(), eager.local(i).to_bytes());
+    EXPECT_EQ(&lazy.local(i), &lazy.local(i));  // read once, then kept
+  }
+}
+
+TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSuggestions) {
+  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  const SuggestionLibrary lazy = SuggestionLibrary::load(store);
+  SuggestionLibraryOptions eager_options;
+  eager_options.lazy_local = false;
+  const SuggestionLibrary eager = SuggestionLibrary::load(store, eager_options);
+  std::vector<std::string> labels;
+  const Mesh chair = generate_model("Chair", 7, 2010, &labels);
+  AnalyzeOptions ao;
+  SuggestOptions so;
+  so.threads = 4;  // several models' signatures are read at once
+  const SuggestQuery q = prepare_query(analyze_mesh(chair, ao), so);
+  const SuggestResult a = suggest(q, lazy, so), b = suggest(q, eager, so);
+  ASSERT_EQ(a.suggestions.size(), b.suggestions.size());
+  EXPECT_FALSE(a.suggestions.empty());
+  for (std::size_t k = 0; k < a.suggestions.size(); ++k) EXPECT_EQ(a.suggestions[k].id, b.suggestions[k].id);
+}
+
+TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
+  const fs::path copy = folder().dir / "damaged.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  std::int64_t victim = 0;
+  std::string victim_path;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    victim = rw.models().front().id;
+    victim_path = rw.models().front().path;
+    ASSERT_TRUE(rw.add_blobs(victim, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}));
+  }
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  SuggestionLibraryOptions eager_options;
+  eager_options.lazy_local = false;
+  try {
+    (void)SuggestionLibrary::load(store, eager_options);
+    ADD_FAILURE() << "eager load accepted a damaged blob";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
+  }
+  const SuggestionLibrary lazy = SuggestionLibrary::load(store);  // nothing read yet
+  int at = -1;
+  for (int i = 0; i < lazy.size(); ++i)
+    if (lazy.index().models()[static_cast<std::size_t>(i)].id == victim) at = i;
+  ASSERT_GE(at, 0);
+  EXPECT_THROW((void)lazy.local(at), InputError);
+  EXPECT_THROW((void)lazy.local(at), InputError);  // still an error the second time, not a crash
+  for (int i = 0; i < lazy.size(); ++i)
+    if (i != at) {
+      EXPECT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
+    }
+}
