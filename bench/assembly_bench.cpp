@@ -8,17 +8,16 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <random>
-#include <sstream>
 
 #include "assembly/glue.h"
 #include "assembly/place.h"
 #include "assembly/similarity.h"
 #include "io/export_mesh.h"
-#include "io/load_mesh.h"
-#include "sampling/sample_surface.h"
+// Header-only, shared with the assembly tests (this target does not link inspire_test_util, so
+// test::make_sphere is not available here; icosphere() below stays).
+#include "../tests/assembly/lpsb_cut.h"
 
 namespace {
 namespace fs = std::filesystem;
@@ -61,64 +60,18 @@ Mesh icosphere(const Vec3& c, float r, int subdiv) {
   return m;
 }
 
-struct Cut {
-  Mesh model, query;
-  std::vector<int> part;
-  float diag = 0;
-};
-
-std::vector<Cut> lpsb_cuts() {
+// The first model of each class, cut at the label closest to 20% of its area.
+std::vector<test::LpsbCut> lpsb_cuts() {
   const char* env = std::getenv("INSPIRE_LPSB");
   const fs::path dir = env ? fs::path(env) : fs::path("build/data/lpsb");
-  std::vector<Cut> cuts;
-  for (const char* cls : {"Airplane", "Ant", "Armadillo", "Bird", "Chair", "Fish", "FourLeg", "Hand", "Human", "Teddy"}) {
-    if (!fs::exists(dir / cls)) continue;
-    std::vector<fs::path> offs;
-    for (const auto& e : fs::directory_iterator(dir / cls))
-      if (e.path().extension() == ".off") offs.push_back(e.path());
-    if (offs.empty()) continue;
-    std::sort(offs.begin(), offs.end());
-    Cut c;
-    c.model = load_mesh(offs.front()).mesh;
-    // Labels: pairs of lines (name, 1-based faces); cut at the label closest to 20% of the area.
-    std::ifstream in(offs.front().parent_path() / (offs.front().stem().string() + "_labels.txt"));
-    std::vector<int> label(static_cast<std::size_t>(c.model.num_faces()), -1);
-    std::string name, line;
-    int n = 0;
-    while (std::getline(in, name) && std::getline(in, line)) {
-      if (name.empty()) continue;
-      std::istringstream s(line);
-      int f;
-      while (s >> f)
-        if (f >= 1 && f <= c.model.num_faces()) label[static_cast<std::size_t>(f - 1)] = n;
-      ++n;
-    }
-    const auto area = face_areas(c.model);
-    std::vector<double> per(static_cast<std::size_t>(n) + 1, 0);
-    double total = 0;
-    for (int f = 0; f < c.model.num_faces(); ++f) {
-      per[static_cast<std::size_t>(label[static_cast<std::size_t>(f)] + 1)] += area[static_cast<std::size_t>(f)];
-      total += area[static_cast<std::size_t>(f)];
-    }
-    int best = -1;
-    for (std::size_t l = 1; l < per.size(); ++l) {
-      const double s = per[l] / total;
-      if (s >= 0.03 && s <= 0.5 && (best < 0 || std::abs(s - 0.2) < std::abs(per[static_cast<std::size_t>(best)] / total - 0.2)))
-        best = static_cast<int>(l);
-    }
-    if (best < 0) continue;
-    std::vector<int> rest;
-    for (int f = 0; f < c.model.num_faces(); ++f)
-      (label[static_cast<std::size_t>(f)] + 1 == best ? c.part : rest).push_back(f);
-    c.query = extract_faces(c.model, rest);
-    c.diag = (c.model.V.colwise().maxCoeff() - c.model.V.colwise().minCoeff()).norm();
-    cuts.push_back(std::move(c));
-  }
+  std::vector<test::LpsbCut> cuts;
+  for (const char* cls : {"Airplane", "Ant", "Armadillo", "Bird", "Chair", "Fish", "FourLeg", "Hand", "Human", "Teddy"})
+    if (auto c = test::lpsb_cut(dir, cls, 0.2)) cuts.push_back(std::move(*c));
   return cuts;
 }
 
 void BM_PlaceLpsb(benchmark::State& state) {
-  static const std::vector<Cut> cuts = lpsb_cuts();
+  static const std::vector<test::LpsbCut> cuts = lpsb_cuts();
   if (cuts.empty()) {
     state.SkipWithError("LPSB data not found (set INSPIRE_LPSB)");
     return;
@@ -129,7 +82,7 @@ void BM_PlaceLpsb(benchmark::State& state) {
   long long trials = 0, ok = 0, k = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    const Cut& c = cuts[static_cast<std::size_t>(k++ % static_cast<long long>(cuts.size()))];
+    const test::LpsbCut& c = cuts[static_cast<std::size_t>(k++ % static_cast<long long>(cuts.size()))];
     Eigen::Quaternionf q(g(rng), g(rng), g(rng), g(rng));
     q.normalize();
     const Eigen::Matrix4f G = similarity_matrix(q.toRotationMatrix(), std::exp(ls(rng)), Vec3(u(rng), u(rng), u(rng)) * c.diag);
@@ -138,11 +91,11 @@ void BM_PlaceLpsb(benchmark::State& state) {
     PlacementOptions po;
     po.seed = static_cast<std::uint64_t>(k);
     state.ResumeTiming();
-    const PlacementResult r = place_suggestion(c.query, source, c.part, po);
+    const PlacementResult r = place_suggestion(c.query, source, c.part_faces, po);
     state.PauseTiming();
     const Eigen::Matrix4f truth = G.inverse();
     const float rot = rotation_angle_deg(decompose_similarity(truth).rotation, decompose_similarity(r.transform).rotation);
-    const Mesh tp = transformed_part(source, c.part, truth);
+    const Mesh tp = transformed_part(source, c.part_faces, truth);
     const float tr = (r.part.V.colwise().mean() - tp.V.colwise().mean()).norm() / c.diag;
     ++trials;
     ok += rot <= 2.0f && tr <= 0.01f;

@@ -6,8 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
-#include <cstdio>
-#include <cstdlib>
 #include <random>
 
 #include "assembly/similarity.h"
@@ -288,10 +286,7 @@ FourPcsResult four_pcs(const MatX3f& S, const MatX3f& SN, const MatX3f& T, const
       ++stale;
       continue;
     }
-    const auto tb0 = Clock::now();
     const KnnIndex kidx(keys1.data(), static_cast<int>(pairs1.size()), 4);
-    const auto tb1 = Clock::now();
-    long long nhits = 0, nlcp = 0;
     MatX3f tb(4, 3), sb(4, 3);
     for (int k = 0; k < 4; ++k) tb.row(k) = T.row(base.idx[k]);
     for (std::size_t q = 0; q < pairs2.size(); ++q) {
@@ -299,7 +294,6 @@ FourPcsResult four_pcs(const MatX3f& S, const MatX3f& SN, const MatX3f& T, const
       const auto [c, d] = pairs2[q];
       const Vec3 pc = SP.row(c), pd = SP.row(d);
       const Vec3 dir2 = (pd - pc).normalized();
-      nhits += static_cast<long long>(hits.size());
       for (const KnnHit& h : hits) {
         const auto [a, b] = pairs1[static_cast<std::size_t>(h.index)];
         if (a == c || a == d || b == c || b == d) continue;
@@ -322,15 +316,10 @@ FourPcsResult four_pcs(const MatX3f& S, const MatX3f& SN, const MatX3f& T, const
         // Candidates must reach half the best so far (and 30%) to be kept.
         const float floor = std::max(0.3f, best.empty() ? 0.0f : 0.5f * best.front().lcp);
         const float lcp = lcp_of(M, floor);
-        ++nlcp;
         if (lcp > 0) consider(M, lcp);
       }
     }
     stale = (!best.empty() && best.front().lcp > best_before + 0.01f) ? 0 : stale + 1;
-    if (std::getenv("INSPIRE_PLACE_DEBUG"))
-      std::fprintf(stderr, "      base %d: pairs %zu/%zu, build %.1f ms, search+verify %.1f ms, hits %lld, lcp %lld\n", it,
-                   pairs1.size(), pairs2.size(), std::chrono::duration<double, std::milli>(tb1 - tb0).count(),
-                   std::chrono::duration<double, std::milli>(Clock::now() - tb1).count(), nhits, nlcp);
   }
   for (const auto& b : best) res.candidates.push_back({b.T, b.lcp});
   return res;

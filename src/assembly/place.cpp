@@ -4,8 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
-#include <cstdio>
-#include <cstdlib>
 #include <random>
 
 #include "assembly/similarity.h"
@@ -240,20 +238,11 @@ PlacementResult place_suggestion(const Mesh& query, const Mesh& source_model, co
   const KnnIndex sindex(ss.P);
   std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 7);
 
-  const bool debug = std::getenv("INSPIRE_PLACE_DEBUG") != nullptr;
-  auto stamp = [&](const char* what) {
-    if (debug) std::fprintf(stderr, "    [place] %-12s %.1f ms\n", what, std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-  };
-  stamp("sampled");
   std::vector<Hypothesis> hyps;
   if (o.use_symmetry) {
     const SymmetryPlane qp = detect_symmetry(qs, o.symmetry);
     const SymmetryPlane sp = qp.found ? detect_symmetry(ss, o.symmetry) : SymmetryPlane{};
-    stamp("planes");
-    if (debug) std::fprintf(stderr, "    [place] planes found: query %d (%.2f) source %d (%.2f)\n", qp.found, qp.score, sp.found, sp.score);
     if (qp.found && sp.found) hyps = symmetry_hypotheses(qs, qp, ss, sp, sindex, o, rng);
-    stamp("sym hyps");
-    if (debug) std::fprintf(stderr, "    [place] symmetry hypotheses %zu best %.2f\n", hyps.size(), hyps.empty() ? 0.f : hyps[0].score);
   }
   // ICP subsets.
   std::vector<int> sub(static_cast<std::size_t>(qs.size()));
@@ -294,17 +283,13 @@ PlacementResult place_suggestion(const Mesh& query, const Mesh& source_model, co
     std::sort(refined.begin(), refined.end(), [](const Hypothesis& a, const Hypothesis& b) { return a.score > b.score; });
   };
   refine(hyps);
-  stamp("sym refined");
   if (refined.empty() || refined.front().score < o.accept_confidence) {
     FourPcsOptions fo = o.four_pcs;
     fo.seed = o.seed;
     const FourPcsResult fr = four_pcs(ss.P, ss.N, qs.P, qs.N, fo);
     std::vector<Hypothesis> h4;
     for (const auto& c : fr.candidates) h4.push_back({c.transform, c.lcp, "4pcs"});
-    stamp("4pcs");
-    if (debug) std::fprintf(stderr, "    [place] 4pcs bases %d sets %lld candidates %zu best %.2f\n", fr.bases, fr.congruent_sets, fr.candidates.size(), fr.candidates.empty() ? 0.f : fr.candidates[0].lcp);
     refine(h4);
-    stamp("4pcs refined");
   }
   if (refined.empty()) {
     res.message = "no alignment found (no congruent point sets between the query and the source model)";
@@ -348,7 +333,6 @@ PlacementResult place_suggestion(const Mesh& query, const Mesh& source_model, co
     c.method = refined[k].method;
     res.candidates.push_back(c);
   }
-  stamp("polished");
   std::stable_sort(res.candidates.begin(), res.candidates.end(),
                    [](const PlacementCandidate& a, const PlacementCandidate& b) { return a.confidence > b.confidence; });
   const PlacementCandidate& b = res.candidates.front();

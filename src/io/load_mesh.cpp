@@ -17,11 +17,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
 std::string lower_ext(const fs::path& p) {
   std::string e = p.extension().string();
   if (!e.empty() && e[0] == '.') e.erase(0, 1);
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
-  return e;
+  return lower(e);
 }
 
 struct Flattener {
@@ -82,13 +86,14 @@ LoadMeshResult load_mesh(const fs::path& path, const LoadMeshOptions& options) {
   {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw InputError(where + "cannot open for reading");
-    // Assimp 5.2's PLY reader never returns on a file that starts like PLY but whose header has
-    // no "end_header" (an endless seek loop; seen with Debian's Assimp), so such files are
-    // refused before they reach it.
+    // Assimp 5.2's PLY reader never returns on a file that starts like PLY (its magic check
+    // takes "ply" in any case) but whose header has no "end_header" (an endless seek loop; seen
+    // with Debian's Assimp), so such files are refused before they reach it, whatever their
+    // extension. The only copy of this guard: the server relies on it too.
     std::string head(65536, '\0');
     probe.read(head.data(), static_cast<std::streamsize>(head.size()));
     head.resize(static_cast<std::size_t>(probe.gcount()));
-    if (head.rfind("ply", 0) == 0 && head.find("end_header") == std::string::npos)
+    if (lower(head.substr(0, 3)) == "ply" && head.find("end_header") == std::string::npos)
       throw InputError(where + "truncated PLY header (no end_header)");
   }
 

@@ -13,7 +13,6 @@
 #include <mutex>
 #include <random>
 #include <sstream>
-#include <string_view>
 #include <thread>
 
 #include "core/error.h"
@@ -123,12 +122,6 @@ std::string random_id() {
 std::string lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-// Assimp's PLY reader never returns on a header without "end_header" (seen with Debian's
-// Assimp 5.2: an endless seek loop), so such files are refused before they reach it.
-bool ply_header_complete(std::string_view head) {
-  return head.substr(0, std::min<std::size_t>(head.size(), 65536)).find("end_header") != std::string_view::npos;
 }
 
 std::string sse(const std::string& event, const json& data) {
@@ -442,8 +435,6 @@ void Server::Impl::routes() {
       throw HttpError(415, "'" + name + "' is not a mesh file this tool reads (use OBJ, FBX, GLB, PLY, STL, OFF, DAE or 3DS" +
                                (ext == ".gltf" ? "; export glTF as a single .glb file" : "") + ")");
     if (req.body.empty()) throw HttpError(400, "'" + name + "' is empty");
-    if (ext == ".ply" && !ply_header_complete(req.body))
-      throw HttpError(422, "could not read '" + name + "' as a mesh: the PLY header is truncated (no end_header)");
     const fs::path tmp = tmp_dir / ("upload-" + std::to_string(++counter) + ext);
     {
       std::ofstream f(tmp, std::ios::binary);
@@ -452,7 +443,7 @@ void Server::Impl::routes() {
     }
     Mesh m;
     try {
-      m = load_mesh(tmp).mesh;
+      m = load_mesh(tmp).mesh;  // refuses a PLY header without end_header (Assimp would never return)
     } catch (const InputError& e) {
       std::error_code ec;
       fs::remove(tmp, ec);
@@ -488,14 +479,6 @@ void Server::Impl::routes() {
     const std::string name = need_string(b, "name");
     const auto path = watch->path_of(name);
     if (!path) throw HttpError(404, "'" + name + "' is not a mesh file in the watched folder");
-    if (lower(path->extension().string()) == ".ply") {
-      std::ifstream f(*path, std::ios::binary);
-      std::string head(65536, '\0');
-      f.read(head.data(), static_cast<std::streamsize>(head.size()));
-      head.resize(static_cast<std::size_t>(f.gcount()));
-      if (!ply_header_complete(head))
-        throw HttpError(422, "could not read '" + name + "' as a mesh: the PLY header is truncated (no end_header)");
-    }
     Mesh m;
     try {
       m = load_mesh(*path).mesh;

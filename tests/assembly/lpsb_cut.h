@@ -1,8 +1,10 @@
-// Shared by the assembly tests: an LPSB model cut in two by its part labels (the query is every
-// face but one label's, the part is that label's faces). eval/labeled_model is not linked into
-// assembly tests, so the labels file is read here.
+// Shared by the assembly tests and bench/assembly_bench.cpp (header-only: it needs only the io
+// and sampling libraries): an LPSB model cut in two by its part labels (the query is every face
+// but one label's, the part is that label's faces). eval/labeled_model (read_face_labels) is not
+// linked into the assembly tests, so the labels file is read here, the one copy of it.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>

@@ -11,17 +11,12 @@
 
 #include "assembly/similarity.h"
 #include "core/error.h"
-#include <fstream>
-#include <sstream>
 #include "io/export_mesh.h"
-#include "io/load_mesh.h"
-#include "sampling/sample_surface.h"
+#include "lpsb_cut.h"
 #include "test_util.h"
 
 namespace inspire {
 namespace {
-
-namespace fs = std::filesystem;
 
 Eigen::Matrix4f random_similarity(std::mt19937_64& rng, float diag) {
   std::normal_distribution<float> g(0.0f, 1.0f);
@@ -33,61 +28,6 @@ Eigen::Matrix4f random_similarity(std::mt19937_64& rng, float diag) {
 
 Vec3 centroid(const Mesh& m) { return m.V.colwise().mean().transpose(); }
 
-// Face labels of an LPSB model (<stem>_labels.txt: a label line, then a line of 1-based faces);
-// eval/labeled_model is not linked into assembly tests.
-std::vector<int> read_labels(const fs::path& off, int faces, int& count) {
-  std::ifstream in(off.parent_path() / (off.stem().string() + "_labels.txt"));
-  std::vector<int> label(static_cast<std::size_t>(faces), -1);
-  std::string name, line;
-  count = 0;
-  while (std::getline(in, name) && std::getline(in, line)) {
-    if (name.empty()) continue;
-    std::istringstream s(line);
-    int f;
-    while (s >> f)
-      if (f >= 1 && f <= faces) label[static_cast<std::size_t>(f - 1)] = count;
-    ++count;
-  }
-  return label;
-}
-
-// A labeled model cut in two: the query (every face not labeled `label`) and the part.
-struct Cut {
-  std::string name;
-  Mesh model, query;
-  std::vector<int> part_faces;
-  float diag = 0;
-};
-
-std::optional<Cut> cut_model(const fs::path& off) {
-  Cut c;
-  c.name = off.parent_path().filename().string() + "/" + off.filename().string();
-  c.model = load_mesh(off).mesh;
-  int nlabels = 0;
-  const std::vector<int> face_label = read_labels(off, c.model.num_faces(), nlabels);
-  const std::vector<float> area = face_areas(c.model);
-  double total = 0;
-  std::vector<double> per(static_cast<std::size_t>(nlabels) + 1, 0);
-  for (int f = 0; f < c.model.num_faces(); ++f) {
-    per[static_cast<std::size_t>(face_label[static_cast<std::size_t>(f)] + 1)] += area[static_cast<std::size_t>(f)];
-    total += area[static_cast<std::size_t>(f)];
-  }
-  // The label whose share of the area is closest to 20% (between 3% and 50%).
-  int best = -1;
-  for (std::size_t l = 1; l < per.size(); ++l) {
-    const double s = per[l] / total;
-    if (s < 0.03 || s > 0.5) continue;
-    if (best < 0 || std::abs(s - 0.2) < std::abs(per[static_cast<std::size_t>(best)] / total - 0.2)) best = static_cast<int>(l);
-  }
-  if (best < 0) return std::nullopt;
-  std::vector<int> rest;
-  for (int f = 0; f < c.model.num_faces(); ++f)
-    (face_label[static_cast<std::size_t>(f)] + 1 == best ? c.part_faces : rest).push_back(f);
-  c.query = extract_faces(c.model, rest);
-  c.diag = (c.model.V.colwise().maxCoeff() - c.model.V.colwise().minCoeff()).norm();
-  return c;
-}
-
 TEST(Place, LpsbPartsGoBackWhereTheyCameFrom) {
   const auto dir = test::lpsb_dir();
   if (!dir) GTEST_SKIP() << "labeled library not available";
@@ -98,13 +38,9 @@ TEST(Place, LpsbPartsGoBackWhereTheyCameFrom) {
   int trials = 0, ok = 0;
   std::vector<double> secs;
   for (const char* cls : classes) {
-    std::vector<fs::path> offs;
-    for (const auto& e : fs::directory_iterator(*dir / cls))
-      if (e.path().extension() == ".off") offs.push_back(e.path());
-    std::sort(offs.begin(), offs.end());
-    ASSERT_FALSE(offs.empty()) << cls;
-    const auto cut = cut_model(offs.front());
-    ASSERT_TRUE(cut) << offs.front();
+    // The first model of the class, cut at the label closest to 20% of its area.
+    const auto cut = test::lpsb_cut(*dir, cls, 0.2);
+    ASSERT_TRUE(cut) << cls;
     int model_ok = 0;
     for (int t = 0; t < 10; ++t) {
       const Eigen::Matrix4f G = random_similarity(rng, cut->diag);

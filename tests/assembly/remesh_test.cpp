@@ -8,20 +8,13 @@
 #include "core/error.h"
 #include "geometry/ray_scene.h"
 #include "lpsb_cut.h"
+#include "synth/primitives.h"  // signed_volume
 #include "test_util.h"
 
 namespace inspire {
 namespace {
 
-double signed_volume(const Mesh& m) {
-  double v = 0;
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    const Eigen::Vector3d a = m.V.row(m.F(f, 0)).cast<double>(), b = m.V.row(m.F(f, 1)).cast<double>(),
-                          c = m.V.row(m.F(f, 2)).cast<double>();
-    v += a.dot(b.cross(c)) / 6.0;
-  }
-  return v;
-}
+using synth::signed_volume;
 
 // Largest distance from the remeshed vertices to the original surface.
 float hausdorff_one_way(const Mesh& from, const Mesh& to) {

@@ -2,48 +2,24 @@
 // every bad input gives one line "inspire: error: ..." and exit 1 (2 for flag syntax).
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
-#include <unistd.h>
 
-#include <cstdlib>
+#include <algorithm>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include "assembly/similarity.h"
+#include "cli_util.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
 
 namespace {
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int code;
-  std::string out, err;
-};
+using inspire::test::RunResult;
 
-// Per-process folder: ctest runs tests in parallel processes.
-fs::path work_dir() {
-  static const fs::path d = fs::temp_directory_path() / "inspire_assemble_cli_test" / ("run" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path work_dir() { return inspire::test::process_dir("inspire_assemble_cli_test"); }
 
-RunResult run_inspire(const std::string& args) {
-  static int counter = 0;
-  const fs::path out = work_dir() / ("out" + std::to_string(counter) + ".txt");
-  const fs::path err = work_dir() / ("err" + std::to_string(counter++) + ".txt");
-  const std::string cmd = std::string(INSPIRE_EXE) + " " + args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
-  const int status = std::system(cmd.c_str());
-  auto slurp = [](const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  };
-  return {WEXITSTATUS(status), slurp(out), slurp(err)};
-}
+RunResult run_inspire(const std::string& args) { return inspire::test::run_inspire_in(work_dir(), args); }
 
 // One generated library (7 part-labeled models) indexed once per process.
 struct Fixture {

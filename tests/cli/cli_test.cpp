@@ -1,48 +1,23 @@
 // End-to-end tests of the `inspire` binary: exit codes, one-line errors, and that a
 // library survives every bad input.
-#include <unistd.h>
 #include <gtest/gtest.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "cli_util.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct RunResult {
-  int code;
-  std::string out, err;
-};
+using inspire::test::RunResult;
+using inspire::test::slurp_bytes;
 
-// Runs the inspire binary with `args` (a shell-quoted string), capturing stdout and stderr.
 RunResult run_inspire(const std::string& args) {
-  static int counter = 0;
-  // One folder per process: ctest runs each test in its own process, in parallel.
-  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test" / ("run" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const fs::path out = dir / ("out" + std::to_string(counter) + ".txt");
-  const fs::path err = dir / ("err" + std::to_string(counter++) + ".txt");
-  const std::string cmd = std::string(INSPIRE_EXE) + " " + args + " >" + out.string() + " 2>" + err.string() + " </dev/null";
-  const int status = std::system(cmd.c_str());
-  auto slurp = [](const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  };
-  return {WEXITSTATUS(status), slurp(out), slurp(err)};
-}
-
-std::string slurp_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
+  return inspire::test::run_inspire_in(inspire::test::process_dir("inspire_cli_test"), args);
 }
 
 // A fresh folder with a tiny two-class library of OBJ meshes (boxes and spheres).

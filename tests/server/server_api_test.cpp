@@ -402,3 +402,39 @@ TEST(ServerApi, WatchedFolderReloadsSavedFiles) {
   }
   fs::remove_all(dir);
 }
+
+TEST(ServerApi, PlyWithoutEndHeaderIsRefusedNotHung) {
+  // Assimp alone never returns on such a header; the mesh loader refuses it first, and the
+  // server passes its message on as a 422 naming the file (upload and watched folder alike).
+  const std::string truncated[] = {"ply\nformat ascii 1.0\nelement vertex 3\n",
+                                   "PLY\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"};
+  const fs::path dir = fs::temp_directory_path() / ("inspire-watch-ply-test-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "cut.ply") << truncated[0];
+  ServerOptions o;
+  o.watch_folder = dir;
+  o.watch_interval_s = 0.1;
+  {
+    TestServer t(o);
+    auto& c = *t.client;
+    const std::string s = "/api/sessions/" + t.new_session();
+    auto names_the_problem = [](const httplib::Result& r, const std::string& what) {
+      ASSERT_TRUE(r) << what;
+      const std::string e = json::parse(r->body, nullptr, false).value("error", "");
+      EXPECT_NE(e.find("end_header"), std::string::npos) << what << ": " << e;
+      EXPECT_NE(e.find("cut.ply"), std::string::npos) << what << ": " << e;
+      EXPECT_EQ(e.find(fs::temp_directory_path().string()), std::string::npos) << what << ": " << e;
+    };
+    for (const std::string& body : truncated) {
+      auto r = c.Post((s + "/query?name=cut.ply").c_str(), body, "application/octet-stream");
+      expect_json_error(r, 422, "upload: " + body);
+      names_the_problem(r, "upload: " + body);
+    }
+    auto r = c.Post((s + "/query/watch").c_str(), R"({"name":"cut.ply"})", "application/json");
+    expect_json_error(r, 422, "watched file");
+    names_the_problem(r, "watched file");
+    EXPECT_TRUE(json::parse(c.Get(s.c_str())->body)["query"].is_null()) << "a refused file must not change the session";
+    expect_alive(t);
+  }
+  fs::remove_all(dir);
+}
