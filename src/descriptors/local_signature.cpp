@@ -5,10 +5,15 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <limits>
+#include <new>
 #include <numeric>
 #include <string>
 
@@ -264,17 +269,22 @@ struct MapParams {
   float flag_r2, flag_a2;  // orientation candidates: r2 < flag_r2 or alpha^2 < flag_a2
 };
 
-// Writes for j in [0, n): spin fine-cell index, hist fine-cell index (-1 outside the radius),
-// and a flag for orientation candidates.
+// Fine grids store the even columns of a row first, then the odd ones (fine column m at
+// (m % 2) * cols / 2 + m / 2), so the fold to the output resolution reads them contiguously.
+inline int fine_col(int m, int cols) { return (m & 1) * (cols / 2) + (m >> 1); }
+
+// Writes for j in [0, n): spin fine-cell index, hist fine-cell index (-1 outside the radius), and
+// bit j % 8 of byte j / 8 of `inside` (within the radius) and of `flag` (orientation candidates).
 void map_scalar(const MapParams& m, const float* X, const float* Y, const float* Z, const float* S, int n,
-                std::int32_t* is, std::int32_t* is2, std::int32_t* ih, std::uint8_t* flag) {
+                std::int32_t* is, std::int32_t* is2, std::int32_t* ih, std::uint8_t* inside, std::uint8_t* flag) {
   const int half = m.sfr / 2;
   for (int j = 0; j < n; ++j) {
+    if (j % 8 == 0) inside[j / 8] = flag[j / 8] = 0;
     const float dx = X[j] - m.px, dy = Y[j] - m.py, dz = Z[j] - m.pz;
     const float b = m.nx * dx + m.ny * dy + m.nz * dz;
     const float r2 = dx * dx + dy * dy + dz * dz;
     const float a2 = std::max(r2 - b * b, 0.0f);
-    const int c = std::min(static_cast<int>(std::sqrt(a2) * m.ka), m.sfc - 1);
+    const int c = fine_col(std::min(static_cast<int>(std::sqrt(a2) * m.ka), m.sfc - 1), m.sfc);
     // Rows mirror exactly under b -> -b (so flipping a normal reverses the rows).
     const float ab = std::abs(b);
     const int q = std::min(static_cast<int>(ab * m.kb), half - 1);
@@ -284,19 +294,20 @@ void map_scalar(const MapParams& m, const float* X, const float* Y, const float*
     // half a count on each side of the centre line.
     is2[j] = ab < kPlaneEps ? (b >= 0 ? half - 1 : half) * m.sfc + c : is[j];
     if (r2 < m.R2) {
-      const int hc = std::min(static_cast<int>(std::sqrt(r2) * m.kd), m.hfc - 1);
+      const int hc = fine_col(std::min(static_cast<int>(std::sqrt(r2) * m.kd), m.hfc - 1), m.hfc);
       const int hr = std::min(static_cast<int>(std::max(S[j], 0.0f) * m.ks), m.hfr - 1);
       ih[j] = hr * m.hfc + hc;
+      inside[j / 8] = static_cast<std::uint8_t>(inside[j / 8] | (1u << (j % 8)));
     } else {
       ih[j] = -1;
     }
-    flag[j] = (r2 < m.flag_r2 || a2 < m.flag_a2) ? 1 : 0;
+    if (r2 < m.flag_r2 || a2 < m.flag_a2) flag[j / 8] = static_cast<std::uint8_t>(flag[j / 8] | (1u << (j % 8)));
   }
 }
 
 __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const float* X, const float* Y, const float* Z,
                                                   const float* S, int n, std::int32_t* is, std::int32_t* is2,
-                                                  std::int32_t* ih, std::uint8_t* flag) {
+                                                  std::int32_t* ih, std::uint8_t* inside, std::uint8_t* flag) {
   const __m256i half = _mm256_set1_epi32(m.sfr / 2), half1 = _mm256_set1_epi32(m.sfr / 2 - 1);
   const __m256 eps = _mm256_set1_ps(kPlaneEps), sign = _mm256_set1_ps(-0.0f);
   const __m256 px = _mm256_set1_ps(m.px), py = _mm256_set1_ps(m.py), pz = _mm256_set1_ps(m.pz);
@@ -305,6 +316,10 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
   const __m256 R2 = _mm256_set1_ps(m.R2), kd = _mm256_set1_ps(m.kd), ks = _mm256_set1_ps(m.ks);
   const __m256 fr2 = _mm256_set1_ps(m.flag_r2), fa2 = _mm256_set1_ps(m.flag_a2), zero = _mm256_setzero_ps();
   const __m256i sc_max = _mm256_set1_epi32(m.sfc - 1);
+  const __m256i shalf = _mm256_set1_epi32(m.sfc / 2), hhalf = _mm256_set1_epi32(m.hfc / 2), one = _mm256_set1_epi32(1);
+  auto fine_col = [one](__m256i c, __m256i half_cols) __attribute__((target("avx2"))) {
+    return _mm256_add_epi32(_mm256_srli_epi32(c, 1), _mm256_mullo_epi32(_mm256_and_si256(c, one), half_cols));
+  };
   const __m256i hc_max = _mm256_set1_epi32(m.hfc - 1), hr_max = _mm256_set1_epi32(m.hfr - 1);
   const __m256i sfc = _mm256_set1_epi32(m.sfc), hfc = _mm256_set1_epi32(m.hfc), minus1 = _mm256_set1_epi32(-1);
   int j = 0;
@@ -315,7 +330,7 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
     const __m256 b = _mm256_fmadd_ps(nz, dz, _mm256_fmadd_ps(ny, dy, _mm256_mul_ps(nx, dx)));
     const __m256 r2 = _mm256_fmadd_ps(dz, dz, _mm256_fmadd_ps(dy, dy, _mm256_mul_ps(dx, dx)));
     const __m256 a2 = _mm256_max_ps(_mm256_fnmadd_ps(b, b, r2), zero);
-    const __m256i c = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(a2), ka)), sc_max);
+    const __m256i c = fine_col(_mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(a2), ka)), sc_max), shalf);
     const __m256 ab = _mm256_andnot_ps(sign, b);
     const __m256i q = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(ab, kb)), half1);
     const __m256i pos = _mm256_castps_si256(_mm256_cmp_ps(b, zero, _CMP_GE_OQ));
@@ -325,20 +340,20 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
     const __m256i other = _mm256_add_epi32(_mm256_mullo_epi32(_mm256_blendv_epi8(half, half1, pos), sfc), c);
     const __m256i near = _mm256_castps_si256(_mm256_cmp_ps(ab, eps, _CMP_LT_OQ));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(is2 + j), _mm256_blendv_epi8(idx, other, near));
-    const __m256i hc = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(r2), kd)), hc_max);
+    const __m256i hc = fine_col(_mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sqrt_ps(r2), kd)), hc_max), hhalf);
     const __m256i hr = _mm256_min_epi32(_mm256_cvttps_epi32(_mm256_mul_ps(_mm256_max_ps(_mm256_loadu_ps(S + j), zero), ks)), hr_max);
     const __m256i hidx = _mm256_add_epi32(_mm256_mullo_epi32(hr, hfc), hc);
-    const __m256 inside = _mm256_cmp_ps(r2, R2, _CMP_LT_OQ);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(ih + j), _mm256_blendv_epi8(minus1, hidx, _mm256_castps_si256(inside)));
+    const __m256 in = _mm256_cmp_ps(r2, R2, _CMP_LT_OQ);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(ih + j), _mm256_blendv_epi8(minus1, hidx, _mm256_castps_si256(in)));
+    inside[j / 8] = static_cast<std::uint8_t>(_mm256_movemask_ps(in));
     const __m256 f = _mm256_or_ps(_mm256_cmp_ps(r2, fr2, _CMP_LT_OQ), _mm256_cmp_ps(a2, fa2, _CMP_LT_OQ));
-    const int mask = _mm256_movemask_ps(f);
-    for (int k = 0; k < 8; ++k) flag[j + k] = static_cast<std::uint8_t>((mask >> k) & 1);
+    flag[j / 8] = static_cast<std::uint8_t>(_mm256_movemask_ps(f));
   }
-  if (j < n) map_scalar(m, X + j, Y + j, Z + j, S + j, n - j, is + j, is2 + j, ih + j, flag + j);
+  if (j < n) map_scalar(m, X + j, Y + j, Z + j, S + j, n - j, is + j, is2 + j, ih + j, inside + j / 8, flag + j / 8);
 }
 
 using MapKernel = void (*)(const MapParams&, const float*, const float*, const float*, const float*, int, std::int32_t*,
-                           std::int32_t*, std::int32_t*, std::uint8_t*);
+                           std::int32_t*, std::int32_t*, std::uint8_t*, std::uint8_t*);
 MapKernel pick_map_kernel() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return map_avx2;
@@ -347,36 +362,34 @@ MapKernel pick_map_kernel() {
 const MapKernel kMapKernel = pick_map_kernel();
 
 // Folds a (2 rows) x (2 cols) grid of counts to rows x cols floats with tent weights
-// (1/4, 3/4, 3/4, 1/4) per axis; mass past an edge stays in the edge bin.
-void fold_tent(const std::uint32_t* fine, int rows, int cols, float* out, std::vector<float>& tmp) {
-  const int fr = 2 * rows, fc = 2 * cols;
-  tmp.assign(static_cast<size_t>(fr) * cols, 0.0f);  // columns folded
-  std::vector<bool> row_used(static_cast<size_t>(fr), false);
+// (1/4, 3/4, 3/4, 1/4) per axis; mass past an edge stays in the edge bin. In integers (16 times
+// the result, weights 1, 3, 3, 1 per axis) and scaled by 1/16 at the end: every partial sum of
+// the float form is a multiple of 1/16 below 2^20 (for fewer than 2^15 samples), so it is exact and this is
+// the same float, without the branches on empty cells.
+// The fine grid is left zeroed for the next sample (its rows are still in L1 here).
+void fold_tent(std::uint32_t* fine, int rows, int cols, float* out, std::vector<std::uint32_t>& tmp) {
+  const int fr = 2 * rows;
+  tmp.resize(static_cast<size_t>(fr) * cols);  // columns folded, 4 times the weight
   for (int r = 0; r < fr; ++r) {
-    const std::uint32_t* f = fine + static_cast<size_t>(r) * fc;
-    float* t = tmp.data() + static_cast<size_t>(r) * cols;
-    for (int m = 0; m < fc; ++m) {
-      if (f[m] == 0) continue;
-      row_used[static_cast<size_t>(r)] = true;
-      const float v = static_cast<float>(f[m]);
-      const int k = m / 2;
-      const int other = std::clamp((m % 2 == 0) ? k - 1 : k + 1, 0, cols - 1);
-      t[k] += 0.75f * v;
-      t[other] += 0.25f * v;
+    std::uint32_t* e = fine + static_cast<size_t>(r) * 2 * cols;  // fine columns 0, 2, 4, ...
+    const std::uint32_t* od = e + cols;                           // fine columns 1, 3, 5, ...
+    std::uint32_t* t = tmp.data() + static_cast<size_t>(r) * cols;
+    if (cols == 1) {
+      t[0] = 4 * (e[0] + od[0]);
+    } else {
+      t[0] = 3 * (e[0] + od[0]) + e[0] + e[1];
+      for (int k = 1; k + 1 < cols; ++k) t[k] = 3 * (e[k] + od[k]) + od[k - 1] + e[k + 1];
+      t[cols - 1] = 3 * (e[cols - 1] + od[cols - 1]) + od[cols - 2] + od[cols - 1];
     }
+    std::fill(e, e + 2 * cols, 0u);
   }
-  std::fill(out, out + static_cast<size_t>(rows) * cols, 0.0f);
-  for (int m = 0; m < fr; ++m) {
-    if (!row_used[static_cast<size_t>(m)]) continue;
-    const int k = m / 2;
-    const int other = std::clamp((m % 2 == 0) ? k - 1 : k + 1, 0, rows - 1);
-    const float* t = tmp.data() + static_cast<size_t>(m) * cols;
-    float* o0 = out + static_cast<size_t>(k) * cols;
-    float* o1 = out + static_cast<size_t>(other) * cols;
-    for (int c = 0; c < cols; ++c) {
-      o0[c] += 0.75f * t[c];
-      o1[c] += 0.25f * t[c];
-    }
+  for (int k = 0; k < rows; ++k) {
+    const std::uint32_t* t0 = tmp.data() + static_cast<size_t>(2 * k) * cols;
+    const std::uint32_t* t1 = t0 + cols;
+    const std::uint32_t* up = k > 0 ? t0 - cols : t0;
+    const std::uint32_t* down = k + 1 < rows ? t1 + cols : t1;
+    float* o = out + static_cast<size_t>(k) * cols;
+    for (int c = 0; c < cols; ++c) o[c] = static_cast<float>(3 * (t0[c] + t1[c]) + up[c] + down[c]) * (1.0f / 16.0f);
   }
 }
 
@@ -416,12 +429,19 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
   base.flag_r2 = want_orientation ? op.near2 : -1.0f;
   base.flag_a2 = want_orientation ? op.c2 : -1.0f;
 
+  // Per source sample, the other samples are mapped in chunks of kChunk (their cell indices stay
+  // in L1) and counted at once: one increment per sample in the spin grid (two half counts in
+  // the same cell, except in-plane samples, listed and counted after); the SDF-distance cells and
+  // the orientation candidates (the few samples near the source) are visited through the set
+  // bits of their masks (a branch per sample mispredicted). Integer counts commute and the
+  // lists keep the sample order, so the result is the same as one pass in sample order.
+  constexpr int kChunk = 512;
   parallel_blocks(n, o.threads, 64, [&](int begin, int end) {
-    std::vector<std::int32_t> is(static_cast<size_t>(n)), is2(static_cast<size_t>(n)), ih(static_cast<size_t>(n));
-    std::vector<std::uint8_t> flag(static_cast<size_t>(n));
+    std::vector<std::int32_t> is(kChunk), is2(kChunk), ih(kChunk), plane_list(static_cast<size_t>(n) + 1), flag_list(static_cast<size_t>(n) + 1);
+    std::vector<std::uint8_t> inside(kChunk / 8), flag(kChunk / 8);
     std::vector<std::uint32_t> spin_fine(static_cast<size_t>(base.sfc) * base.sfr), hist_fine(static_cast<size_t>(base.hfc) * base.hfr);
-    std::vector<float> tmp, front, back, spin_img(static_cast<size_t>(sb) * sb), hist_img(static_cast<size_t>(hs) * hd);
-    std::vector<std::pair<int, std::int8_t>> unused;
+    std::vector<std::uint32_t> tmp;
+    std::vector<float> front, back, spin_img(static_cast<size_t>(sb) * sb), hist_img(static_cast<size_t>(hs) * hd);
     for (int i = begin; i < end; ++i) {
       Vec3 nv = s.N.row(i).transpose();
       const float nl = nv.norm();
@@ -433,18 +453,30 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
       m.nx = nv.x();
       m.ny = nv.y();
       m.nz = nv.z();
-      kMapKernel(m, X.data(), Y.data(), Z.data(), S.data(), n, is.data(), is2.data(), ih.data(), flag.data());
-      if (want_images) {
-        std::fill(spin_fine.begin(), spin_fine.end(), 0u);
-        std::fill(hist_fine.begin(), hist_fine.end(), 0u);
-        std::uint32_t* sf = spin_fine.data();
-        std::uint32_t* hf = hist_fine.data();
-        for (int j = 0; j < n; ++j) {
-          ++sf[is[static_cast<size_t>(j)]];  // two half counts (the same cell unless in-plane)
-          ++sf[is2[static_cast<size_t>(j)]];
-          const std::int32_t h = ih[static_cast<size_t>(j)];
-          if (h >= 0) ++hf[h];
+      // (The fine grids start zeroed: the fold of the previous sample cleared them.)
+      std::uint32_t* sf = spin_fine.data();
+      std::uint32_t* hf = hist_fine.data();
+      int n_plane = 0, n_flag = 0;
+      for (int j0 = 0; j0 < n; j0 += kChunk) {
+        const int cn = std::min(kChunk, n - j0);
+        kMapKernel(m, X.data() + j0, Y.data() + j0, Z.data() + j0, S.data() + j0, cn, is.data(), is2.data(), ih.data(), inside.data(),
+                   flag.data());
+        if (want_images) {
+          for (int t = 0; t < cn; ++t) {
+            const std::int32_t a = is[static_cast<size_t>(t)], b = is2[static_cast<size_t>(t)];
+            sf[a] += a == b ? 2u : 1u;
+            plane_list[static_cast<size_t>(n_plane)] = b;
+            n_plane += a != b;
+          }
         }
+        for (int g = 0; g < (cn + 7) / 8; ++g) {
+          for (unsigned b = inside[static_cast<size_t>(g)]; b != 0; b &= b - 1)
+            ++hf[ih[static_cast<size_t>(8 * g + __builtin_ctz(b))]];
+          for (unsigned b = flag[static_cast<size_t>(g)]; b != 0; b &= b - 1) flag_list[static_cast<size_t>(n_flag++)] = j0 + 8 * g + __builtin_ctz(b);
+        }
+      }
+      if (want_images) {
+        for (int k = 0; k < n_plane; ++k) ++sf[plane_list[static_cast<size_t>(k)]];
         fold_tent(sf, sb, sb, spin_img.data(), tmp);
         fold_tent(hf, hs, hd, hist_img.data(), tmp);
         out.sig->set(i, spin_img.data(), hist_img.data());  // both hold the sample itself: never empty
@@ -453,8 +485,9 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
       front.clear();
       back.clear();
       auto& nb = out.nbrs[static_cast<size_t>(i)];
-      for (int j = 0; j < n; ++j) {
-        if (!flag[static_cast<size_t>(j)] || j == i) continue;
+      for (int k = 0; k < n_flag; ++k) {
+        const int j = flag_list[static_cast<size_t>(k)];
+        if (j == i) continue;
         const float dx = X[static_cast<size_t>(j)] - m.px, dy = Y[static_cast<size_t>(j)] - m.py, dz = Z[static_cast<size_t>(j)] - m.pz;
         const float b = m.nx * dx + m.ny * dy + m.nz * dz;
         const float d2 = dx * dx + dy * dy + dz * dz;
@@ -664,6 +697,35 @@ void decode_hist(Reader& r, int bins, std::uint16_t* out, std::vector<int>& nz, 
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
+// SignatureRowAllocator
+
+namespace {
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+constexpr std::size_t kHugeFrom = std::size_t{4} << 20;  // smaller blocks: plain operator new
+}  // namespace
+
+std::uint16_t* SignatureRowAllocator::allocate(std::size_t n) {
+  if (n > std::numeric_limits<std::size_t>::max() / sizeof(std::uint16_t) - kHugePage) throw std::bad_array_new_length();
+  const std::size_t bytes = n * sizeof(std::uint16_t);
+  if (bytes < kHugeFrom) return static_cast<std::uint16_t*>(::operator new(bytes));
+  const std::size_t rounded = (bytes + kHugePage - 1) / kHugePage * kHugePage;
+  void* p = std::aligned_alloc(kHugePage, rounded);
+  if (p == nullptr) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  madvise(p, rounded, MADV_HUGEPAGE);  // a hint: without huge pages the block works as is
+#endif
+  return static_cast<std::uint16_t*>(p);
+}
+
+void SignatureRowAllocator::deallocate(std::uint16_t* p, std::size_t n) noexcept {
+  if (n * sizeof(std::uint16_t) < kHugeFrom) {
+    ::operator delete(p);
+  } else {
+    std::free(p);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
 // LocalSignatures
 
 LocalSignatures::LocalSignatures(const Layout& layout, int n) : layout_(layout), n_(n) {
@@ -735,8 +797,8 @@ void LocalSignatures::set(int i, const float* spin, const float* hist) {
   check(hist, nh, "SDF-distance histogram");
   std::uint16_t* r = mutable_row(i);
   std::fill(r, r + stride_, 0);
-  std::vector<float> fb;
-  std::vector<int> ib;
+  thread_local std::vector<float> fb;  // scratch reused across calls (set() runs once per sample)
+  thread_local std::vector<int> ib;
   quantize_exact(spin, ns, kQuant, r, fb, ib);
   quantize_exact(hist, nh, kQuant, r + spin_padded_, fb, ib);
   build_levels(r);

@@ -42,6 +42,22 @@ struct LocalSignatureOptions {
   int threads = 0;                     // 0: TBB's default concurrency; 1: run on the calling thread
 };
 
+// Allocator of the signature rows: blocks of 4 MB and more are aligned to 2 MB and marked for
+// transparent huge pages (where the kernel offers them on request), so the first touch of a
+// 3000-sample set (10 MB) takes 5 page faults instead of 2500. Measured: page faults were a
+// quarter of compute_local_signatures and of from_bytes on this (virtualized) machine.
+struct SignatureRowAllocator {
+  using value_type = std::uint16_t;
+  template <class U>
+  struct rebind {  // only ever rebound to its own value type (std::vector<std::uint16_t>)
+    using other = SignatureRowAllocator;
+  };
+  SignatureRowAllocator() = default;
+  std::uint16_t* allocate(std::size_t n);
+  void deallocate(std::uint16_t* p, std::size_t n) noexcept;
+  bool operator==(const SignatureRowAllocator&) const = default;
+};
+
 // The local signatures of all N samples of one shape, quantized. A value type that owns its
 // arrays; safe for concurrent reads, not for concurrent mutation.
 //
@@ -119,7 +135,7 @@ class LocalSignatures {
   Layout layout_;
   int n_ = 0;
   std::size_t stride_ = 0, spin_padded_ = 0;
-  std::vector<std::uint16_t> data_;
+  std::vector<std::uint16_t, SignatureRowAllocator> data_;
   std::vector<std::int16_t> weights_;
   std::int32_t spin_wtotal_ = 0, hist_wtotal_ = 0, spin_wtop_ = 0, hist_wtop_ = 0;
 };
@@ -132,8 +148,10 @@ struct LocalSignatureResult {
 
 // Local signatures of every sample. Input: samples with P (N by 3, unit cube), N (unit normals,
 // any sign), sdf (N values in [0, 1]). O(N^2): every sample maps every other sample into its
-// spin image (about 40 ms for 3000 samples on one core). Throws InputError when sdf does not
-// have N entries, a value is not finite, or the options are bad. N == 0 gives empty signatures.
+// spin image (about 60 ms CPU for 3000 samples on one core of the shared AMD EPYC build machine,
+// bench/local_signature_bench.cpp; the same output bit for bit as the earlier 93 ms version).
+// Throws InputError when sdf does not have N entries, a value is not finite, or the options are
+// bad. N == 0 gives empty signatures.
 LocalSignatureResult compute_local_signatures(const SampleSet& samples, const LocalSignatureOptions& options = {});
 
 // Outward orientation of sample normals from the samples alone (no mesh, no face order):

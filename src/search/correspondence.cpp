@@ -245,13 +245,39 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
     fit.resize(static_cast<size_t>(fit_samples));
     std::sort(fit.begin(), fit.end());
   }
+  // The fitting rows' features, sparse (compressed rows) and not centred: the centred products
+  // are X Y = Xs Y - 1 (mu^T Y) and X^T Z = Xs^T Z - mu (1^T Z). Fitting all 3000 query samples
+  // (the default, see fit_samples) took 550 ms per query with a dense centred X, 300 ms so.
   const int nf = static_cast<int>(fit.size());
-  Eigen::MatrixXf X = Eigen::MatrixXf::Zero(std::max(nf, 1), std::max(D, 1));
+  std::vector<int> xs_begin(static_cast<size_t>(nf) + 1, 0), xs_col;
+  std::vector<float> xs_val;
   for (int r = 0; r < nf; ++r) {
     sparse_feature(q.row(fit[static_cast<size_t>(r)]), ps, sf);
-    for (auto [a, v] : sf) X(r, a) = v;
-    X.row(r) -= ps.mu.transpose();
+    for (auto [a, v] : sf) {
+      xs_col.push_back(a);
+      xs_val.push_back(v);
+    }
+    xs_begin[static_cast<size_t>(r) + 1] = static_cast<int>(xs_col.size());
   }
+  using RowMat = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  auto times = [&](const Eigen::MatrixXf& Yc) -> Eigen::MatrixXf {  // X Y
+    const RowMat Y = Yc;
+    RowMat r = RowMat::Zero(std::max(nf, 1), Y.cols());
+    for (int i = 0; i < nf; ++i)
+      for (int e = xs_begin[static_cast<size_t>(i)]; e < xs_begin[static_cast<size_t>(i) + 1]; ++e)
+        r.row(i) += xs_val[static_cast<size_t>(e)] * Y.row(xs_col[static_cast<size_t>(e)]);
+    if (nf > 0) r.rowwise() -= ps.mu.transpose() * Yc;
+    return r;
+  };
+  auto times_t = [&](const Eigen::MatrixXf& Zc) -> Eigen::MatrixXf {  // X^T Z
+    const RowMat Z = Zc;
+    RowMat r = RowMat::Zero(std::max(D, 1), Z.cols());
+    for (int i = 0; i < nf; ++i)
+      for (int e = xs_begin[static_cast<size_t>(i)]; e < xs_begin[static_cast<size_t>(i) + 1]; ++e)
+        r.row(xs_col[static_cast<size_t>(e)]) += xs_val[static_cast<size_t>(e)] * Z.row(i);
+    if (nf > 0) r -= ps.mu * Zc.colwise().sum();
+    return r;
+  };
 
   // Randomized subspace iteration (Halko, Martinsson & Tropp 2011) on C = X^T X.
   const int l = std::min(std::max(D, 1), d + 8);
@@ -262,11 +288,10 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
     for (int r = 0; r < Y.rows(); ++r) Y(r, c) = g(rng);
   for (int it = 0; it < 3; ++it) {
     Y = orthonormalize(Y);
-    const Eigen::MatrixXf XY = X * Y;
-    Y = X.transpose() * XY;
+    Y = times_t(times(Y));
   }
   const Eigen::MatrixXf Qb = orthonormalize(Y);
-  const Eigen::MatrixXf XQ = X * Qb;
+  const Eigen::MatrixXf XQ = times(Qb);
   const Eigen::MatrixXf B = XQ.transpose() * XQ;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> es(B);
   // Eigenvalues ascending: take the last d.
@@ -948,6 +973,159 @@ bool has_vnni() {
 }
 const bool kHasVnni = has_vnni();
 
+// ---------------------------------------------------------------------------------------------
+// Exact re-rank with a bound. The finest spin level (spin_bins^2 values, 60% of a row) is read
+// last, and only when the pair can still beat the best so far: its intersection is at most the
+// next level's (a sum of minima never exceeds the minimum of the sums), so the hist part, the
+// coarser spin levels and that bound give an upper bound of cor; a pair whose bound is below
+// the best is skipped. Every integer sum is the one signature_similarity computes and the float
+// formula is the same, so a pair that is evaluated gets the identical cor, and the result of the
+// re-rank is exactly that of evaluating every candidate. Measured on the 64 LPSB pairs of
+// `inspire eval correspondence`: 62% of the candidates are dismissed by the bound, and with the
+// next candidates' rows prefetched the re-rank takes 17% less CPU time.
+
+// Vector-width abstraction shared by the AVX-512 and AVX2 forms of the kernels below: each op
+// carries its instruction set; the kernel bodies are templates instantiated into `flatten`
+// wrappers of the same instruction set, so one body serves both widths.
+struct Avx512Ops {
+  using I = __m512i;
+  static constexpr int kU16 = 32;  // uint16 lanes
+  __attribute__((target("avx512f,avx512bw"))) static I zero() { return _mm512_setzero_si512(); }
+  __attribute__((target("avx512f,avx512bw"))) static I min_madd(const std::uint16_t* a, const std::uint16_t* b,
+                                                                 const std::int16_t* w, I acc) {
+    return _mm512_add_epi32(acc, _mm512_madd_epi16(_mm512_min_epu16(_mm512_loadu_si512(a), _mm512_loadu_si512(b)),
+                                                   _mm512_loadu_si512(w)));
+  }
+  __attribute__((target("avx512f,avx512bw"))) static I add(I a, I b) { return _mm512_add_epi32(a, b); }
+  __attribute__((target("avx512f,avx512bw"))) static std::int32_t hsum(I v) {
+    // (The 256-bit extract intrinsics trip a -Wuninitialized false positive in GCC 12's headers.)
+    alignas(64) std::int32_t lanes[16];
+    _mm512_store_si512(lanes, v);
+    std::int32_t s = 0;
+    for (int l = 0; l < 16; ++l) s += lanes[l];
+    return s;
+  }
+};
+struct Avx2Ops {
+  using I = __m256i;
+  static constexpr int kU16 = 16;
+  __attribute__((target("avx2"))) static I zero() { return _mm256_setzero_si256(); }
+  __attribute__((target("avx2"))) static I min_madd(const std::uint16_t* a, const std::uint16_t* b, const std::int16_t* w,
+                                                    I acc) {
+    const __m256i m = _mm256_min_epu16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(a)),
+                                       _mm256_loadu_si256(reinterpret_cast<const __m256i*>(b)));
+    return _mm256_add_epi32(acc, _mm256_madd_epi16(m, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w))));
+  }
+  __attribute__((target("avx2"))) static I add(I a, I b) { return _mm256_add_epi32(a, b); }
+  __attribute__((target("avx2"))) static std::int32_t hsum(I v) {
+    __m128i x = _mm_add_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+    x = _mm_add_epi32(x, _mm_shuffle_epi32(x, 0x4e));
+    x = _mm_add_epi32(x, _mm_shuffle_epi32(x, 0xb1));
+    return _mm_cvtsi128_si32(x);
+  }
+};
+
+// Every instantiation below is inlined into a `flatten` wrapper of its own instruction set, so
+// no vector crosses a call with the baseline ABI (GCC warns about the templates themselves).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+// Weighted sum of minima over [from, to) (a multiple of kU16 values), two accumulators.
+template <class V>
+inline std::int32_t min_dot(const std::uint16_t* a, const std::uint16_t* b, const std::int16_t* w, std::size_t from,
+                            std::size_t to) {
+  typename V::I acc0 = V::zero(), acc1 = V::zero();
+  std::size_t k = from;
+  for (; k + 2 * V::kU16 <= to; k += 2 * V::kU16) {
+    acc0 = V::min_madd(a + k, b + k, w + k, acc0);
+    acc1 = V::min_madd(a + k + V::kU16, b + k + V::kU16, w + k + V::kU16, acc1);
+  }
+  if (k < to) acc0 = V::min_madd(a + k, b + k, w + k, acc0);
+  return V::hsum(V::add(acc0, acc1));
+}
+
+// Row ranges of the bound (see RerankPlan).
+struct BoundSums {
+  std::int32_t level1 = 0;  // weighted minima of the second spin level
+  std::int32_t coarse = 0;  // weighted minima of the spin levels past the second
+  std::int32_t hist = 0;    // weighted minima of the SDF-distance part
+};
+struct RerankPlan {
+  bool ok = false;               // the layout suits the bounded kernels (else plain correspondence)
+  std::size_t fine = 0, l1 = 0;  // end of the finest spin level, of the second one
+  std::size_t spin = 0, stride = 0;
+  std::int32_t w0 = 0, w1 = 0;   // weights of the finest and second spin levels
+  float spin_top = 0, spin_den = 0, hist_top = 0, hist_den = 0;  // as in signature_similarity
+};
+
+template <class V>
+inline BoundSums bound_sums(const std::uint16_t* a, const std::uint16_t* b, const std::int16_t* w, const RerankPlan& p) {
+  return {min_dot<V>(a, b, w, p.fine, p.l1), min_dot<V>(a, b, w, p.l1, p.spin), min_dot<V>(a, b, w, p.spin, p.stride)};
+}
+#pragma GCC diagnostic pop
+__attribute__((target("avx512f,avx512bw"), flatten)) BoundSums bound_sums_avx512(const std::uint16_t* a, const std::uint16_t* b,
+                                                                                 const std::int16_t* w, const RerankPlan& p) {
+  return bound_sums<Avx512Ops>(a, b, w, p);
+}
+__attribute__((target("avx2"), flatten)) BoundSums bound_sums_avx2(const std::uint16_t* a, const std::uint16_t* b,
+                                                                   const std::int16_t* w, const RerankPlan& p) {
+  return bound_sums<Avx2Ops>(a, b, w, p);
+}
+__attribute__((target("avx512f,avx512bw"), flatten)) std::int32_t fine_sum_avx512(const std::uint16_t* a, const std::uint16_t* b,
+                                                                                  const std::int16_t* w, const RerankPlan& p) {
+  return min_dot<Avx512Ops>(a, b, w, 0, p.fine);
+}
+__attribute__((target("avx2"), flatten)) std::int32_t fine_sum_avx2(const std::uint16_t* a, const std::uint16_t* b,
+                                                                    const std::int16_t* w, const RerankPlan& p) {
+  return min_dot<Avx2Ops>(a, b, w, 0, p.fine);
+}
+
+RerankPlan make_rerank_plan(const LocalSignatures& q, Isa isa) {
+  RerankPlan p;
+  const LocalSignatures::Layout& L = q.layout();
+  const std::size_t fine = static_cast<std::size_t>(L.spin_bins) * L.spin_bins;
+  const std::size_t l1 = fine + fine / 4;
+  constexpr float Q = LocalSignatures::kQuant;
+  p.fine = fine;
+  p.l1 = l1;
+  p.spin = q.spin_padded();
+  p.stride = q.stride();
+  p.w0 = q.weights()[0];
+  p.w1 = l1 <= p.spin ? q.weights()[fine] : 0;
+  p.spin_top = Q * static_cast<float>(q.spin_weight_top());
+  p.spin_den = Q * static_cast<float>(q.spin_weight_total());
+  p.hist_top = Q * static_cast<float>(q.hist_weight_top());
+  p.hist_den = Q * static_cast<float>(q.hist_weight_total());
+  // Ranges of whole vectors of 32 values (true at the default 32 x 32 spin images), a second
+  // level present with a positive weight.
+  p.ok = isa != Isa::kScalar && L.spin_bins >= 8 && fine % 32 == 0 && (l1 - fine) % 32 == 0 && p.w1 > 0;
+  return p;
+}
+
+// Candidate rows are scattered over the query's 10 MB of signatures: the part the bound reads
+// is requested a few candidates ahead (the whole row: the re-rank took 20% longer).
+constexpr int kPrefetchAhead = 2;
+inline void prefetch_bound_region(const RerankPlan& p, const std::uint16_t* row) {
+  const char* b = reinterpret_cast<const char*>(row + p.fine);
+  const char* e = reinterpret_cast<const char*>(row + p.stride);
+  for (; b < e; b += 64) __builtin_prefetch(b);
+}
+
+// cor of model row a and query row b when it can reach `best` (else a value below `best`, not the
+// cor): the identical float of correspondence() whenever the pair is evaluated in full.
+inline float bounded_cor(const RerankPlan& p, bool avx512, const std::uint16_t* a, const std::uint16_t* b,
+                         const std::int16_t* w, float best) {
+  const BoundSums s = avx512 ? bound_sums_avx512(a, b, w, p) : bound_sums_avx2(a, b, w, p);
+  const float hist = (static_cast<float>(s.hist) + p.hist_top) / p.hist_den;
+  // Sum of minima of the second level times the finest level's weight bounds the finest level.
+  const std::int32_t fine_bound = s.level1 / p.w1 * p.w0;
+  const float spin_ub = (static_cast<float>(fine_bound + s.level1 + s.coarse) + p.spin_top) / p.spin_den;
+  if (spin_ub * hist < best) return spin_ub * hist;  // float rounding is monotone: cor <= this < best
+  const std::int32_t fine = avx512 ? fine_sum_avx512(a, b, w, p) : fine_sum_avx2(a, b, w, p);
+  const float spin = (static_cast<float>(fine + s.level1 + s.coarse) + p.spin_top) / p.spin_den;
+  return spin * hist;
+}
+
 // Exact best of one model row over a set of query rows; ties to the lowest query index.
 inline void best_of(const LocalSignatures& model, int i, const LocalSignatures& query, const int* js, int count,
                     float& best, int& best_j) {
@@ -1007,6 +1185,7 @@ struct CorrespondenceIndex::Impl {
   Int8Part spin8, hist8;
   std::vector<int> perm;    // query sample stored at position t is perm[t] (locality order)
   LocalSignatures sorted;   // the query's signatures in that order
+  RerankPlan plan;          // the bounded exact re-rank (plan.ok: used)
 };
 
 CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndexOptions& options)
@@ -1051,6 +1230,7 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   if (options.simd == CorrespondenceSimd::kScalar) m.isa = Isa::kScalar;
   m.int8 = options.int8_scan && kHasVnni && m.isa == Isa::kAvx512;
   m.bf16 = options.bf16_projection && kHasBf16 && m.isa == Isa::kAvx512;
+  m.plan = make_rerank_plan(m.query, m.isa);
   if (m.int8) {
     m.spin8 = make_int8_part(m.spin, m.M, m.Mp);
     m.hist8 = make_int8_part(m.hist, m.M, m.Mp);
@@ -1194,6 +1374,8 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
   // Phase 3: exact re-rank of the candidates, rows in the locality order (the query is stored in
   // one too): consecutive rows share about a third of their candidates, which are then still in
   // cache.
+  const bool avx512 = m.isa == Isa::kAvx512;
+  const std::int16_t* w = m.query.weights();
   parallel_blocks(N, m.options.threads, 256, [&](int b0, int b1) {
     const double t0 = stats ? cpu_now_ms() : 0.0;
     long long pairs = 0;
@@ -1209,7 +1391,9 @@ CorrespondenceResult CorrespondenceIndex::match(const LocalSignatures& model, Co
         // Candidates come best first by the approximation; past the first rerank_min, stop at
         // the first whose approximate value is more than rerank_margin below the exact best.
         if (t >= rerank_min && cv[t] < b - margin) break;
-        const float v = correspondence(model, i, m.sorted, c[t]);
+        if (m.plan.ok && t + kPrefetchAhead < nc) prefetch_bound_region(m.plan, m.sorted.row(c[t + kPrefetchAhead]));
+        const float v = m.plan.ok ? bounded_cor(m.plan, avx512, model.row(i), m.sorted.row(c[t]), w, b)
+                                  : correspondence(model, i, m.sorted, c[t]);
         const int j = m.perm[static_cast<size_t>(c[t])];
         if (v > b || (v == b && j < bj)) {  // ties to the lowest query index
           b = v;

@@ -18,7 +18,10 @@
 //     one register-blocked matrix product (8-bit AVX-512 VNNI; else float AVX-512 / AVX2 /
 //     scalar, picked at run time), their product, and the `candidates` best query samples.
 //  3. The exact cor(p, q) of those candidates; the best is the answer, so every returned score
-//     is an exact cor and never above the exact maximum.
+//     is an exact cor and never above the exact maximum. A candidate whose upper bound (its
+//     SDF-distance part and coarse spin levels, the finest spin level bounded by the next one)
+//     is below the best so far is dismissed without reading its finest level; this changes no
+//     result.
 // Measured against exact all-pairs on real LPSB pairs by eval/correspondence_eval.h.
 #pragma once
 
@@ -51,13 +54,19 @@ struct CorrespondenceIndexOptions {
   float rerank_margin = -1;  // past rerank_min, stop re-ranking at the first candidate whose
                              // approximate value is this far below the exact best so far
                              // (< 0: re-rank all `candidates`)
-  int spin_dims = 63;      // principal components of the spin-image feature map (fast path <= 63)
-  int hist_dims = 63;      // principal components of the SDF-distance feature map (fast path <= 63)
+  int spin_dims = 47;      // principal components of the spin-image feature map (fast path <= 63)
+  int hist_dims = 47;      // principal components of the SDF-distance feature map (fast path <= 63)
+                           // (47 rather than 63: projection and scan 12% faster on the 64 LPSB
+                           // pairs of `inspire eval correspondence`, recall 0.956 vs 0.966 alone;
+                           // with all query samples fitting the subspaces and period 1.0 the
+                           // recall is 0.968)
   int feature_order = 2;   // frequencies of the homogeneous kernel map (0: square roots, i.e.
                            // Hellinger; n: 2n + 1 features per histogram value); at most 3
-  float feature_period = 0.8f;  // sampling period L of the homogeneous kernel map
+  float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map (1.0 vs 0.8:
+                                // recall 0.968 vs 0.966 on those pairs; 1.2: 0.965)
   int feature_levels = 0;  // pyramid levels in the feature map, finest first (0: all)
-  int fit_samples = 512;   // query samples used to fit the principal subspaces (<= 0: all)
+  int fit_samples = 0;     // query samples used to fit the principal subspaces (<= 0: all; all
+                           // vs 512: recall 0.973 vs 0.966 at 63 dims, the build 300 vs 170 ms)
   std::uint64_t seed = 1;  // which query samples fit the subspace (reproducible)
   bool int8_scan = true;   // 8-bit coordinates in the scan where the CPU has AVX-512 VNNI
                            // (4x the products per instruction; else the float scan)
@@ -75,7 +84,7 @@ struct CorrespondenceStats {
   double project_ms = 0;      // library features onto the query's subspaces
   double scan_ms = 0;         // approximate kernels of all pairs + candidate selection
   double rerank_ms = 0;       // exact re-rank of the candidates
-  long long exact_pairs = 0;  // exact cor evaluations
+  long long exact_pairs = 0;  // candidates re-ranked exactly (evaluated, or dismissed by an exact bound)
 };
 
 // Build once per query, match many library models. Owns a copy of the query's signatures and

@@ -357,6 +357,107 @@ TEST(LocalSignature, ParallelEqualsSerial) {
     ASSERT_TRUE(std::equal(a.signatures.row(i), a.signatures.row(i) + a.signatures.stride(), b.signatures.row(i)));
 }
 
+// A plain float reference of the pair pass (kAsGiven normals): each other sample counted at the
+// centre of its half-resolution cell (two half counts on each side of the centre line when it
+// lies in the tangent plane), folded with tent weights (1/4, 3/4, 3/4, 1/4) per axis, mass past
+// an edge kept in the edge bin; the histograms then quantized by LocalSignatures::set.
+void reference_histograms(const SampleSet& s, int i, const LocalSignatureOptions& o, std::vector<float>& spin,
+                          std::vector<float>& hist) {
+  const int sb = o.spin_bins, fs = 2 * sb, hr = 2 * o.sdf_bins, hc = 2 * o.dist_bins;
+  std::vector<float> sf(static_cast<size_t>(fs * fs), 0.0f), hf(static_cast<size_t>(hr * hc), 0.0f);
+  const Vec3 p = s.P.row(i).transpose();
+  const Vec3 n = s.N.row(i).transpose().normalized();
+  for (int j = 0; j < s.size(); ++j) {
+    const Vec3 d = s.P.row(j).transpose() - p;
+    const float b = n.dot(d), r2 = d.squaredNorm();
+    const float alpha = std::sqrt(std::max(r2 - b * b, 0.0f));
+    const int c = std::min(static_cast<int>(alpha * static_cast<float>(fs) / o.spin_extent), fs - 1);
+    const int q = std::min(static_cast<int>(std::abs(b) * static_cast<float>(fs) / (2 * o.spin_extent)), sb - 1);
+    const int r = b >= 0 ? sb + q : sb - 1 - q;
+    if (std::abs(b) < 1e-5f) {
+      sf[static_cast<size_t>((sb - 1) * fs + c)] += 0.5f;
+      sf[static_cast<size_t>(sb * fs + c)] += 0.5f;
+    } else {
+      sf[static_cast<size_t>(r * fs + c)] += 1.0f;
+    }
+    if (r2 < o.radius * o.radius) {
+      const int dc = std::min(static_cast<int>(std::sqrt(r2) * static_cast<float>(hc) / o.radius), hc - 1);
+      const int sr = std::min(static_cast<int>(std::max(s.sdf[static_cast<size_t>(j)], 0.0f) * static_cast<float>(hr) / o.sdf_max), hr - 1);
+      hf[static_cast<size_t>(sr * hc + dc)] += 1.0f;
+    }
+  }
+  auto fold = [](const std::vector<float>& f, int rows, int cols) {
+    std::vector<float> out(static_cast<size_t>(rows * cols), 0.0f);
+    for (int a = 0; a < 2 * rows; ++a)
+      for (int m = 0; m < 2 * cols; ++m) {
+        const float v = f[static_cast<size_t>(a * 2 * cols + m)];
+        const int ra = a / 2, rb = std::clamp(a % 2 == 0 ? ra - 1 : ra + 1, 0, rows - 1);
+        const int ca = m / 2, cb = std::clamp(m % 2 == 0 ? ca - 1 : ca + 1, 0, cols - 1);
+        out[static_cast<size_t>(ra * cols + ca)] += 0.5625f * v;
+        out[static_cast<size_t>(ra * cols + cb)] += 0.1875f * v;
+        out[static_cast<size_t>(rb * cols + ca)] += 0.1875f * v;
+        out[static_cast<size_t>(rb * cols + cb)] += 0.0625f * v;
+      }
+    return out;
+  };
+  spin = fold(sf, sb, sb);
+  hist = fold(hf, o.sdf_bins, o.dist_bins);
+}
+
+TEST(LocalSignature, MatchesAPlainReference) {
+  // 700 samples: a full chunk of the pair pass, a partial one and a partial vector at the end;
+  // the box's faces give in-plane neighbours. The reference bins in plain float (the pass's FMA
+  // may put a sample on a bin boundary into the other bin): per sample at most two samples'
+  // worth of mass may move.
+  const SampleSet s = samples_of(two_parts(), 700);
+  LocalSignatureOptions o = one_thread();
+  o.orientation = NormalOrientation::kAsGiven;
+  const LocalSignatures got = compute_local_signatures(s, o).signatures;
+  LocalSignatures ref(got.layout(), s.size());
+  std::vector<float> spin, hist;
+  int identical = 0, checked = 0;
+  for (int i = 0; i < s.size(); i += 7) {
+    reference_histograms(s, i, o, spin, hist);
+    ref.set(i, spin.data(), hist.data());
+    long l1 = 0;
+    for (std::size_t k = 0; k < got.stride(); ++k) l1 += std::abs(static_cast<int>(got.row(i)[k]) - static_cast<int>(ref.row(i)[k]));
+    EXPECT_LE(l1, 2L * 2 * LocalSignatures::kQuant * 2 * 6 / s.size()) << "sample " << i;  // 6 levels, 2 parts
+    identical += l1 == 0;
+    ++checked;
+  }
+  EXPECT_GE(identical, checked * 9 / 10);
+}
+
+TEST(LocalSignature, LargeSetsKeepTheirRows) {
+  // 3000 samples take more than 4 MB: the rows come from the huge-page path of the allocator.
+  LocalSignatures::Layout L;
+  L.spin_bins = 32;
+  L.sdf_bins = L.dist_bins = 16;
+  L.spin_extent = 1.7f;
+  L.radius = 0.15f;
+  L.sdf_max = 0.5f;
+  L.attenuation = 0.5f;
+  LocalSignatures a(L, 3000);
+  ASSERT_GE(a.memory_bytes(), std::size_t{4} << 20);
+  std::vector<float> spin(1024), hist(256);
+  EXPECT_EQ(a.row(a.size() - 1)[0], 0);  // rows start at zero
+  for (int i = 0; i < a.size(); ++i) {
+    for (int k = 0; k < 1024; ++k) spin[static_cast<size_t>(k)] = static_cast<float>((k * 7 + i) % 13);
+    for (int k = 0; k < 256; ++k) hist[static_cast<size_t>(k)] = static_cast<float>((k + i) % 5);
+    a.set(i, spin.data(), hist.data());
+  }
+  const LocalSignatures b = a;  // copy
+  LocalSignatures c = LocalSignatures::from_bytes(a.to_bytes());
+  LocalSignatures d = std::move(c);
+  ASSERT_EQ(d.size(), a.size());
+  for (int i = 0; i < a.size(); i += 299) {
+    EXPECT_TRUE(std::equal(a.row(i), a.row(i) + a.stride(), b.row(i)));
+    EXPECT_EQ(d.row(i)[a.stride() - 1], 0);  // padding
+    expect_levels_normalized(d, i);
+    EXPECT_GT(correspondence(a, i, d, i), 0.95f);  // the stored form is close
+  }
+}
+
 TEST(LocalSignature, RealModelOrientationAndStorage) {
   const auto dir = test::lpsb_dir();
   if (!dir) GTEST_SKIP() << "LPSB data absent";

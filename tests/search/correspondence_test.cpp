@@ -210,6 +210,39 @@ TEST_F(CorrespondenceTest, SmallQueriesAreExact) {
   EXPECT_EQ(ap.best_match, ex.best_match);
 }
 
+TEST_F(CorrespondenceTest, BoundedRerankChangesNoResult) {
+  // With as many candidates as query samples every query sample is re-ranked: the exact bound
+  // that dismisses candidates without reading their finest spin level must then reproduce the
+  // exact all-pairs result bit for bit, on every instruction-set path of the re-rank.
+  LocalSignatures q(query_->layout(), 300);
+  for (int t = 0; t < 300; ++t) std::copy_n(query_->row(t * 4), query_->stride(), q.mutable_row(t));
+  const CorrespondenceResult ex = correspondence_exact(*model_, q);
+  for (int path = 0; path < 3; ++path) {
+    CorrespondenceIndexOptions o;
+    o.candidates = o.rerank_min = 300;
+    if (path == 1) o.simd = CorrespondenceSimd::kAvx2;
+    if (path == 2) o.simd = CorrespondenceSimd::kScalar;
+    CorrespondenceStats st;
+    const CorrespondenceResult ap = CorrespondenceIndex(q, o).match(*model_, &st);
+    EXPECT_EQ(ap.score, ex.score) << "path " << path;
+    EXPECT_EQ(ap.best_match, ex.best_match) << "path " << path;
+    EXPECT_EQ(st.exact_pairs, 300LL * model_->size()) << "path " << path;
+  }
+}
+
+TEST_F(CorrespondenceTest, SubspaceFitOnASubsetStillWorks) {
+  // The subspaces fitted on all query samples (the default) or on a subset.
+  CorrespondenceIndexOptions sub;
+  sub.fit_samples = 256;
+  const Compared a = compare(*exact_, CorrespondenceIndex(*query_).match(*model_));
+  const Compared b = compare(*exact_, CorrespondenceIndex(*query_, sub).match(*model_));
+  EXPECT_TRUE(a.never_above);
+  EXPECT_TRUE(b.never_above);
+  EXPECT_GE(a.recall, 0.9);
+  EXPECT_GE(b.recall, 0.85);
+  EXPECT_LE(b.rel_error, 0.03);
+}
+
 TEST_F(CorrespondenceTest, EmptyInputs) {
   const LocalSignatures empty(query_->layout(), 0);
   const CorrespondenceIndex none(empty);
