@@ -2,7 +2,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include <cstdio>
+#include <functional>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -20,6 +20,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The flags of one `eval` subcommand (each has its own).
 struct EvalArgs {
   std::string library_data, query_data;
   int max_queries = 0;
@@ -27,7 +28,11 @@ struct EvalArgs {
   int samples = 3000;
   bool json = false;
   bool quiet = false;
-  bool no_rerank = false;
+  bool no_rerank = false;  // retrieval
+  bool per_model = false;  // segmentation
+  int models_per_query = CorrespondenceEvalOptions{}.models_per_query;  // correspondence
+  std::string library;     // suggestion: an indexed library of the folder
+  bool per_test = false;   // suggestion
 };
 
 void print(const nlohmann::json& j, bool as_json) {
@@ -61,70 +66,70 @@ struct LazyBar {
   }
 };
 
-int run_eval_retrieval(const EvalArgs& a) {
-  RetrievalEvalOptions o;
+// One evaluation: what it reports, as JSON, given the flags and a progress callback.
+using EvalFn = std::function<nlohmann::json(const EvalArgs&, const ProgressFn&)>;
+
+// Runs `evaluate` under a progress bar (finished before anything is printed), then prints its
+// report as JSON or as a table. Errors propagate as exceptions (InputError: exit 1).
+int run_eval(const EvalArgs& a, const EvalFn& evaluate) {
+  nlohmann::json report;
+  {
+    LazyBar bar{a.quiet, nullptr};
+    report = evaluate(a, bar.fn());
+  }
+  print(report, a.json);
+  return 0;
+}
+
+// The flags every evaluation that analyzes models takes.
+template <class Options>
+Options analyze_options(const EvalArgs& a) {
+  Options o;
   o.max_queries = a.max_queries;
   o.threads = a.threads;
   o.analyze.sampling.count = a.samples;
+  return o;
+}
+
+nlohmann::json eval_retrieval(const EvalArgs& a, const ProgressFn& progress) {
+  auto o = analyze_options<RetrievalEvalOptions>(a);
   o.rerank = !a.no_rerank;
   std::optional<fs::path> q;
   if (!a.query_data.empty()) q = a.query_data;
-  RetrievalEvalResult r;
-  {
-    LazyBar bar{a.quiet, nullptr};
-    r = evaluate_retrieval(a.library_data, q, o, bar.fn());
-  }
-  print(to_json(r), a.json);
-  return 0;
+  return to_json(evaluate_retrieval(a.library_data, q, o, progress));
 }
 
-int run_eval_suggestion(const EvalArgs& a) {
-  SuggestionEvalOptions o;
-  o.max_queries = a.max_queries;
-  o.threads = a.threads;
-  o.analyze.sampling.count = a.samples;
-  SuggestionEvalResult r;
-  {
-    LazyBar bar{a.quiet, nullptr};
-    r = evaluate_suggestions(a.library_data, o, bar.fn());
-  }
-  print(to_json(r), a.json);
-  return 0;
+// Rand Index error against the human segmentations and the part labels (BRIEF.md);
+// --per-model also lists every model.
+nlohmann::json eval_segmentation(const EvalArgs& a, const ProgressFn& progress) {
+  return to_json(evaluate_segmentation(a.library_data, analyze_options<SegmentationEvalOptions>(a), progress), a.per_model);
 }
 
-int run_eval_correspondence(const EvalArgs& a, int models_per_query) {
+// --library measures an indexed library of the folder instead of analyzing it again;
+// --per-test lists every test's page.
+nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
+  auto o = analyze_options<SuggestionEvalOptions>(a);
+  o.library = a.library;
+  o.per_test = a.per_test;
+  return to_json(evaluate_suggestions(a.library_data, o, progress));
+}
+
+nlohmann::json eval_correspondence(const EvalArgs& a, const ProgressFn& progress) {
   CorrespondenceEvalOptions o;
   if (a.max_queries > 0) o.max_queries = a.max_queries;
-  o.models_per_query = models_per_query;
+  o.models_per_query = a.models_per_query;
   o.threads = a.threads;
   o.sampling.count = a.samples;
   if (!a.query_data.empty()) o.query_dir = a.query_data;
-  CorrespondenceEvalResult r;
-  {
-    LazyBar bar{a.quiet, nullptr};
-    r = evaluate_correspondence(a.library_data, o, bar.fn());
-  }
-  print(to_json(r), a.json);
-  return 0;
+  return to_json(evaluate_correspondence(a.library_data, o, progress));
 }
 
-// inspire eval segmentation: Rand Index error against the human segmentations and the
-// part labels (BRIEF.md); --per-model also lists every model.
-int run_eval_segmentation(const EvalArgs& a, bool per_model) {
-  SegmentationEvalOptions o;
-  o.max_queries = a.max_queries;
-  o.threads = a.threads;
-  o.analyze.sampling.count = a.samples;
-  SegmentationEvalResult r;
-  {
-    LazyBar bar{a.quiet, nullptr};
-    r = evaluate_segmentation(a.library_data, o, bar.fn());
-  }
-  print(to_json(r, per_model), a.json);
-  return 0;
-}
-
-void add_common(CLI::App* s, EvalArgs& a) {
+// Adds `eval <name>` with the flags every evaluation takes; when it is chosen, the action runs
+// `evaluate` on its flags. The caller adds the subcommand's own flags to `args`.
+CLI::App* add_eval(CLI::App* eval, Action& action, const std::string& name, const std::string& about,
+                   const std::shared_ptr<EvalArgs>& args, EvalFn evaluate) {
+  CLI::App* s = eval->add_subcommand(name, about);
+  EvalArgs& a = *args;
   s->add_option("--library-data", a.library_data, "Folder with one sub-folder of models per class")
       ->required()
       ->check(CLI::ExistingDirectory);
@@ -136,6 +141,10 @@ void add_common(CLI::App* s, EvalArgs& a) {
   s->add_option("--samples", a.samples, "Surface samples per model (paper: 3000)")->check(CLI::Range(100, 100000));
   s->add_flag("--json", a.json, "Print one JSON object");
   s->add_flag("--quiet,-q", a.quiet, "No progress bar");
+  s->callback([&action, args, evaluate = std::move(evaluate)] {
+    action = [args, evaluate] { return run_eval(*args, evaluate); };
+  });
+  return s;
 }
 
 }  // namespace
@@ -144,35 +153,26 @@ void register_eval_commands(CLI::App& app, Action& action) {
   CLI::App* eval = app.add_subcommand("eval", "Measure quality and speed on a labeled model folder");
   eval->require_subcommand(1);
   auto ra = std::make_shared<EvalArgs>();
-  CLI::App* ret = eval->add_subcommand("retrieval", "Retrieval: nn, ft, st, dcg of D3 beside the D2 baseline");
-  add_common(ret, *ra);
-  ret->add_flag("--no-rerank", ra->no_rerank, "Score D3 by raw similarity only (paper), without the neighbourhood re-ranking");
-  ret->callback([&action, ra] { action = [ra] { return run_eval_retrieval(*ra); }; });
+  add_eval(eval, action, "retrieval", "Retrieval: nn, ft, st, dcg of D3 beside the D2 baseline", ra, eval_retrieval)
+      ->add_flag("--no-rerank", ra->no_rerank, "Score D3 by raw similarity only (paper), without the neighbourhood re-ranking");
 
   auto ga = std::make_shared<EvalArgs>();
-  auto seg_per_model = std::make_shared<bool>(false);
-  CLI::App* segc = eval->add_subcommand("segmentation", "Segmentation: Rand Index error against human segmentations and labels");
-  add_common(segc, *ga);
-  segc->add_flag("--per-model", *seg_per_model, "Also list every model's figures");
-  segc->callback([&action, ga, seg_per_model] {
-    action = [ga, seg_per_model] { return run_eval_segmentation(*ga, *seg_per_model); };
-  });
+  add_eval(eval, action, "segmentation", "Segmentation: Rand Index error against human segmentations and labels", ga,
+           eval_segmentation)
+      ->add_flag("--per-model", ga->per_model, "Also list every model's figures");
 
   auto sa = std::make_shared<EvalArgs>();
-  CLI::App* sug = eval->add_subcommand("suggestion", "Part completion: hit@4, hit@12, novelty@12, purity");
-  add_common(sug, *sa);
-  sug->callback([&action, sa] { action = [sa] { return run_eval_suggestion(*sa); }; });
+  CLI::App* sug = add_eval(eval, action, "suggestion", "Part completion: hit@4, hit@12, novelty@12, purity", sa, eval_suggestion);
+  sug->add_option("--library", sa->library,
+                  "Use this library, indexed from the same folder (`inspire index`), instead of analyzing the folder again")
+      ->check(CLI::ExistingFile);
+  sug->add_flag("--per-test", sa->per_test, "Also list every test: its page of suggestions and why it missed");
 
   auto ca = std::make_shared<EvalArgs>();
-  auto pairs_per_query = std::make_shared<int>(CorrespondenceEvalOptions{}.models_per_query);
-  CLI::App* cor = eval->add_subcommand(
-      "correspondence", "Approximate correspondence search against exact all-pairs: recall, error, speedup");
-  add_common(cor, *ca);
-  cor->add_option("--models-per-query", *pairs_per_query, "Library models matched per query")
+  add_eval(eval, action, "correspondence",
+           "Approximate correspondence search against exact all-pairs: recall, error, speedup", ca, eval_correspondence)
+      ->add_option("--models-per-query", ca->models_per_query, "Library models matched per query")
       ->check(CLI::Range(1, 1000));
-  cor->callback([&action, ca, pairs_per_query] {
-    action = [ca, pairs_per_query] { return run_eval_correspondence(*ca, *pairs_per_query); };
-  });
 }
 
 }  // namespace inspire
