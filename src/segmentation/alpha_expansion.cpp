@@ -47,18 +47,40 @@ AlphaExpansionResult alpha_expansion(const std::vector<float>& unary, int num_la
   r.energy = energy_of(unary, L, edges, l);
   if (n == 0 || L == 1) return r;
 
+  // Total Potts weight at each node: a node whose unary cost rises by more than this when it
+  // switches to alpha can never switch in an optimal move (reverting it alone would lower the
+  // energy), so it stays out of the flow graph (exact; on the 304 LPSB models it drops most
+  // nodes from most moves).
+  std::vector<double> wsum(static_cast<size_t>(n), 0.0);
+  for (const auto& e : edges) {
+    wsum[static_cast<size_t>(e.a)] += e.weight;
+    wsum[static_cast<size_t>(e.b)] += e.weight;
+  }
   std::vector<int> node_of(static_cast<size_t>(n), -1);
+  // Labelling version at which each label's expansion last found nothing: expanding it again on
+  // the same labelling finds nothing again, so it is skipped (exact).
+  long version = 0;
+  std::vector<long> failed_at(static_cast<size_t>(L), -1);
+  std::vector<int> cand;
   for (int cycle = 0; cycle < options.max_cycles; ++cycle) {
     ++r.cycles;
     bool improved = false;
+    const double energy_before = r.energy;
     for (int alpha = 0; alpha < L; ++alpha) {
+      if (failed_at[static_cast<size_t>(alpha)] == version) continue;
       // Binary variable per free node not already labelled alpha: SINK (x = 1) = switch to alpha.
       int m = 0;
       for (int p = 0; p < n; ++p) {
-        const bool free = !(has_fixed && fixed[static_cast<size_t>(p)]) && l[static_cast<size_t>(p)] != alpha;
+        const int lp = l[static_cast<size_t>(p)];
+        const float* u = unary.data() + static_cast<size_t>(p) * static_cast<size_t>(L);
+        const bool free = !(has_fixed && fixed[static_cast<size_t>(p)]) && lp != alpha &&
+                          static_cast<double>(u[alpha]) - static_cast<double>(u[lp]) <= wsum[static_cast<size_t>(p)];
         node_of[static_cast<size_t>(p)] = free ? m++ : -1;
       }
-      if (m == 0) continue;
+      if (m == 0) {
+        failed_at[static_cast<size_t>(alpha)] = version;
+        continue;
+      }
       FlowGraph g(m, static_cast<int>(edges.size()));
       g.add_node(m);
       for (int p = 0; p < n; ++p) {
@@ -70,9 +92,9 @@ AlphaExpansionResult alpha_expansion(const std::vector<float>& unary, int num_la
       }
       for (const auto& e : edges) {
         const int va = node_of[static_cast<size_t>(e.a)], vb = node_of[static_cast<size_t>(e.b)];
+        if (va < 0 && vb < 0) continue;  // constant term
         const int la = l[static_cast<size_t>(e.a)], lb = l[static_cast<size_t>(e.b)];
         const double w = e.weight;
-        if (va < 0 && vb < 0) continue;  // constant term
         if (va < 0 || vb < 0) {
           // One end is fixed at label lf (alpha or its own fixed label): unary on the free end.
           const int v = va < 0 ? vb : va;
@@ -91,19 +113,27 @@ AlphaExpansionResult alpha_expansion(const std::vector<float>& unary, int num_la
         g.add_edge(va, vb, static_cast<float>(B + C - A), 0.0f);
       }
       g.maxflow();
-      std::vector<int> cand = l;
+      cand = l;
+      bool changed = false;
       for (int p = 0; p < n; ++p) {
         const int v = node_of[static_cast<size_t>(p)];
-        if (v >= 0 && g.what_segment(v) == FlowGraph::SINK) cand[static_cast<size_t>(p)] = alpha;
+        if (v >= 0 && g.what_segment(v) == FlowGraph::SINK) {
+          cand[static_cast<size_t>(p)] = alpha;
+          changed = true;
+        }
       }
-      const double e = energy_of(unary, L, edges, cand);
-      if (e < r.energy - 1e-9 * std::max(1.0, std::abs(r.energy))) {
+      const double e = changed ? energy_of(unary, L, edges, cand) : r.energy;
+      if (changed && e < r.energy - 1e-9 * std::max(1.0, std::abs(r.energy))) {
         r.energy = e;
         l.swap(cand);
         improved = true;
+        ++version;
+      } else {
+        failed_at[static_cast<size_t>(alpha)] = version;
       }
     }
     if (!improved) break;
+    if (options.min_cycle_gain > 0 && energy_before - r.energy < options.min_cycle_gain * std::abs(energy_before)) break;
   }
   return r;
 }

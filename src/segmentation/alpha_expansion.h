@@ -9,6 +9,9 @@ namespace inspire {
 
 struct AlphaExpansionOptions {
   int max_cycles = 6;  // full sweeps over the labels; stops early when a sweep gains nothing
+  // Also stop after a sweep that lowered the energy by less than this share of it (0: run until
+  // a sweep gains nothing, the exact local minimum of the expansion moves).
+  double min_cycle_gain = 0;
 };
 
 // Potts edge: costs `weight` (>= 0) when nodes a and b take different labels.

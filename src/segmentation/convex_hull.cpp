@@ -35,7 +35,10 @@ double ConvexHull::facing_depth(const Vec3& x, const Vec3& n) const {
   return facing > 0 ? d : 0.0;
 }
 
-ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
+namespace {
+
+// Qhull: the fallback when the quickhull below meets a configuration it does not trust.
+ConvexHull qhull_hull(const MatX3f& points, const std::vector<int>& subset) {
   ConvexHull h;
   h.vertices = subset;
   if (subset.size() < 4) return h;
@@ -85,6 +88,293 @@ ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
     if (out.valid) return out;
   }
   return h;
+}
+
+
+// Quickhull (Barber, Dobkin and Huhdanpaa 1996) over triangles in double precision: the hulls
+// of the merge are small (10 to 500 points) and Qhull's set-up cost dominates there (a 100-point
+// hull: about 350 us with Qhull, 20 us here). Points within eps of a facet plane count as on it.
+// Returns false (the caller falls back to Qhull) when the input is degenerate or the result
+// fails its checks (closed triangulated sphere, every vertex under every facet plane).
+struct QuickHull {
+  struct Face {
+    int v[3] = {0, 0, 0};
+    int nb[3] = {-1, -1, -1};  // face across edge (v[i], v[(i + 1) % 3])
+    Eigen::Vector3d n;
+    double d = 0;  // n.x + d = 0 on the plane, < 0 inside
+    bool alive = true;
+    std::vector<int> outside;
+  };
+  std::vector<Eigen::Vector3d> p;
+  std::vector<Face> faces;
+  double eps = 0;
+
+  bool make_plane(Face& f) const {
+    const Eigen::Vector3d& a = p[static_cast<size_t>(f.v[0])];
+    const Eigen::Vector3d c = (p[static_cast<size_t>(f.v[1])] - a).cross(p[static_cast<size_t>(f.v[2])] - a);
+    const double len = c.norm();
+    if (!(len > 0)) return false;
+    f.n = c / len;
+    f.d = -f.n.dot(a);
+    return true;
+  }
+  double dist(const Face& f, int i) const { return f.n.dot(p[static_cast<size_t>(i)]) + f.d; }
+
+  bool run(ConvexHull& out, const std::vector<int>& subset) {
+    const int n = static_cast<int>(p.size());
+    Eigen::Vector3d lo = p[0], hi = p[0];
+    for (const auto& x : p) {
+      lo = lo.cwiseMin(x);
+      hi = hi.cwiseMax(x);
+    }
+    const double scale = (hi - lo).norm();
+    if (!(scale > 0) || !std::isfinite(scale)) return false;
+    // Tolerance above the float rounding of the input coordinates (points sampled on one flat
+    // face are coplanar only to ~1e-7 of their magnitude; a smaller eps folds triangles over).
+    const double mag = std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff());
+    eps = 1e-5 * scale + 1e-6 * mag;
+    // Initial simplex: the farthest pair among the axis extremes, the farthest point from their
+    // line, the farthest from their plane.
+    int ext[6] = {0, 0, 0, 0, 0, 0};
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < 3; ++d) {
+        if (p[static_cast<size_t>(i)][d] < p[static_cast<size_t>(ext[2 * d])][d]) ext[2 * d] = i;
+        if (p[static_cast<size_t>(i)][d] > p[static_cast<size_t>(ext[2 * d + 1])][d]) ext[2 * d + 1] = i;
+      }
+    int i0 = 0, i1 = 0;
+    double best = -1;
+    for (int a = 0; a < 6; ++a)
+      for (int b = a + 1; b < 6; ++b) {
+        const double dd = (p[static_cast<size_t>(ext[a])] - p[static_cast<size_t>(ext[b])]).squaredNorm();
+        if (dd > best) {
+          best = dd;
+          i0 = ext[a];
+          i1 = ext[b];
+        }
+      }
+    const Eigen::Vector3d u = (p[static_cast<size_t>(i1)] - p[static_cast<size_t>(i0)]).normalized();
+    int i2 = -1;
+    best = 0;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d w = p[static_cast<size_t>(i)] - p[static_cast<size_t>(i0)];
+      const double dd = (w - u * u.dot(w)).norm();
+      if (dd > best) {
+        best = dd;
+        i2 = i;
+      }
+    }
+    if (i2 < 0 || best < 1e-5 * scale) return false;  // (near-)collinear
+    const Eigen::Vector3d pn =
+        (p[static_cast<size_t>(i1)] - p[static_cast<size_t>(i0)]).cross(p[static_cast<size_t>(i2)] - p[static_cast<size_t>(i0)]).normalized();
+    int i3 = -1;
+    best = 0;
+    for (int i = 0; i < n; ++i) {
+      const double dd = std::abs(pn.dot(p[static_cast<size_t>(i)] - p[static_cast<size_t>(i0)]));
+      if (dd > best) {
+        best = dd;
+        i3 = i;
+      }
+    }
+    if (i3 < 0 || best < 1e-5 * scale) return false;  // (near-)coplanar
+    const Eigen::Vector3d centre =
+        0.25 * (p[static_cast<size_t>(i0)] + p[static_cast<size_t>(i1)] + p[static_cast<size_t>(i2)] + p[static_cast<size_t>(i3)]);
+    // Tetrahedron faces, oriented outward; neighbours by shared edge.
+    const int tv[4][3] = {{i0, i1, i2}, {i0, i3, i1}, {i1, i3, i2}, {i2, i3, i0}};
+    faces.reserve(static_cast<size_t>(8 * n));
+    for (const auto& t : tv) {
+      Face f;
+      f.v[0] = t[0];
+      f.v[1] = t[1];
+      f.v[2] = t[2];
+      if (!make_plane(f)) return false;
+      if (f.n.dot(centre) + f.d > 0) {
+        std::swap(f.v[1], f.v[2]);
+        make_plane(f);
+      }
+      faces.push_back(std::move(f));
+    }
+    for (int a = 0; a < 4; ++a)
+      for (int e = 0; e < 3; ++e) {
+        const int x = faces[static_cast<size_t>(a)].v[e], y = faces[static_cast<size_t>(a)].v[(e + 1) % 3];
+        faces[static_cast<size_t>(a)].nb[e] = -1;
+        for (int b = 0; b < 4; ++b)
+          for (int g = 0; g < 3 && b != a; ++g)
+            if (faces[static_cast<size_t>(b)].v[g] == y && faces[static_cast<size_t>(b)].v[(g + 1) % 3] == x)
+              faces[static_cast<size_t>(a)].nb[e] = b;
+        if (faces[static_cast<size_t>(a)].nb[e] < 0) return false;
+      }
+    for (int i = 0; i < n; ++i) {
+      if (i == i0 || i == i1 || i == i2 || i == i3) continue;
+      for (auto& f : faces)
+        if (dist(f, i) > eps) {
+          f.outside.push_back(i);
+          break;
+        }
+    }
+    std::vector<int> stack, visible, new_faces, start_of(static_cast<size_t>(n), -1), end_of(static_cast<size_t>(n), -1);
+    std::vector<int> vis;  // stamp of the step that found the face visible
+    std::vector<std::pair<int, int>> horizon;  // (visible face, edge index)
+    std::vector<int> pending;                  // faces that may have outside points
+    for (int f = 0; f < 4; ++f)
+      if (!faces[static_cast<size_t>(f)].outside.empty()) pending.push_back(f);
+    const int max_steps = 4 * n + 16;
+    for (int step = 0;; ++step) {
+      if (step > max_steps) return false;
+      int f0 = -1;
+      while (!pending.empty() && f0 < 0) {
+        const int f = pending.back();
+        pending.pop_back();
+        if (faces[static_cast<size_t>(f)].alive && !faces[static_cast<size_t>(f)].outside.empty()) f0 = f;
+      }
+      if (f0 < 0) break;
+      // Eye point: the farthest outside point of f0.
+      int eye = -1;
+      double far = -1;
+      for (int i : faces[static_cast<size_t>(f0)].outside) {
+        const double dd = dist(faces[static_cast<size_t>(f0)], i);
+        if (dd > far) {
+          far = dd;
+          eye = i;
+        }
+      }
+      // Visible faces: connected region around f0.
+      vis.resize(faces.size(), -1);
+      visible.clear();
+      horizon.clear();
+      stack.assign(1, f0);
+      vis[static_cast<size_t>(f0)] = step;
+      while (!stack.empty()) {
+        const int f = stack.back();
+        stack.pop_back();
+        visible.push_back(f);
+        for (int e = 0; e < 3; ++e) {
+          const int g = faces[static_cast<size_t>(f)].nb[e];
+          if (vis[static_cast<size_t>(g)] == step) continue;
+          if (dist(faces[static_cast<size_t>(g)], eye) > eps) {
+            vis[static_cast<size_t>(g)] = step;
+            stack.push_back(g);
+          }
+        }
+      }
+      for (int f : visible)
+        for (int e = 0; e < 3; ++e)
+          if (vis[static_cast<size_t>(faces[static_cast<size_t>(f)].nb[e])] != step) horizon.push_back({f, e});
+      // New faces (a, b, eye) over each horizon edge (a, b) of a visible face.
+      new_faces.clear();
+      for (const auto& [f, e] : horizon) {
+        const int a = faces[static_cast<size_t>(f)].v[e], b = faces[static_cast<size_t>(f)].v[(e + 1) % 3];
+        if (start_of[static_cast<size_t>(a)] >= 0 || end_of[static_cast<size_t>(b)] >= 0) return false;  // not a simple loop
+        Face nf;
+        nf.v[0] = a;
+        nf.v[1] = b;
+        nf.v[2] = eye;
+        const int out_face = faces[static_cast<size_t>(f)].nb[e];
+        nf.nb[0] = out_face;
+        nf.nb[1] = nf.nb[2] = -1;
+        if (!make_plane(nf)) return false;
+        const int id = static_cast<int>(faces.size());
+        Face& of = faces[static_cast<size_t>(out_face)];
+        for (int g = 0; g < 3; ++g)
+          if (of.v[g] == b && of.v[(g + 1) % 3] == a) of.nb[g] = id;
+        faces.push_back(std::move(nf));
+        start_of[static_cast<size_t>(a)] = id;
+        end_of[static_cast<size_t>(b)] = id;
+        new_faces.push_back(id);
+      }
+      bool ok = true;
+      for (int id : new_faces) {
+        Face& nf = faces[static_cast<size_t>(id)];
+        nf.nb[1] = start_of[static_cast<size_t>(nf.v[1])];  // edge (b, eye) pairs with (eye, b) of the face starting at b
+        nf.nb[2] = end_of[static_cast<size_t>(nf.v[0])];    // edge (eye, a) pairs with (a, eye) of the face ending at a
+        if (nf.nb[1] < 0 || nf.nb[2] < 0) ok = false;
+      }
+      for (int id : new_faces) {
+        start_of[static_cast<size_t>(faces[static_cast<size_t>(id)].v[0])] = -1;
+        end_of[static_cast<size_t>(faces[static_cast<size_t>(id)].v[1])] = -1;
+      }
+      if (!ok) return false;
+      for (int id : new_faces) pending.push_back(id);
+      // Outside points of the removed faces go to the first new face they are outside of, or
+      // else to any other face they are outside of (a point can be outside a face that
+      // survives); points outside none are inside the new hull.
+      for (int f : visible) faces[static_cast<size_t>(f)].alive = false;
+      for (int f : visible) {
+        std::vector<int> pts;
+        pts.swap(faces[static_cast<size_t>(f)].outside);
+        for (int i : pts) {
+          if (i == eye) continue;
+          int to = -1;
+          for (int id : new_faces)
+            if (dist(faces[static_cast<size_t>(id)], i) > eps) {
+              to = id;
+              break;
+            }
+          for (int g = 0; to < 0 && g < static_cast<int>(faces.size()); ++g)
+            if (faces[static_cast<size_t>(g)].alive && dist(faces[static_cast<size_t>(g)], i) > eps) to = g;
+          if (to < 0) continue;
+          if (faces[static_cast<size_t>(to)].outside.empty()) pending.push_back(to);
+          faces[static_cast<size_t>(to)].outside.push_back(i);
+        }
+      }
+    }
+    // Result and checks.
+    std::vector<char> is_vertex(static_cast<size_t>(n), 0);
+    double vol = 0, area = 0;
+    int alive = 0;
+    for (const auto& f : faces) {
+      if (!f.alive) continue;
+      ++alive;
+      const Eigen::Vector3d& a = p[static_cast<size_t>(f.v[0])];
+      const Eigen::Vector3d& b = p[static_cast<size_t>(f.v[1])];
+      const Eigen::Vector3d& c = p[static_cast<size_t>(f.v[2])];
+      const Eigen::Vector3d cr = (b - a).cross(c - a);
+      area += 0.5 * cr.norm();
+      vol += (a - centre).dot((b - centre).cross(c - centre)) / 6.0;
+      for (int k = 0; k < 3; ++k) {
+        is_vertex[static_cast<size_t>(f.v[k])] = 1;
+        if (!faces[static_cast<size_t>(f.nb[k])].alive) return false;
+      }
+    }
+    std::vector<int> verts;
+    for (int i = 0; i < n; ++i)
+      if (is_vertex[static_cast<size_t>(i)]) verts.push_back(i);
+    if (alive != 2 * static_cast<int>(verts.size()) - 4) return false;  // Euler: closed triangulated sphere
+    const double tol = 10 * eps;
+    out.planes.clear();
+    out.planes.reserve(static_cast<size_t>(alive));
+    for (const auto& f : faces) {
+      if (!f.alive) continue;
+      // Convexity: every vertex under every facet plane (a local, per-edge test would pass two
+      // coplanar triangles folded onto each other).
+      for (int v : verts)
+        if (dist(f, v) > tol) return false;
+      out.planes.emplace_back(f.n.x(), f.n.y(), f.n.z(), f.d);
+    }
+    if (!(vol > 0) || !std::isfinite(vol)) return false;
+    out.volume = vol;
+    out.area = area;
+    out.vertices.clear();
+    for (int v : verts) out.vertices.push_back(subset[static_cast<size_t>(v)]);
+    std::sort(out.vertices.begin(), out.vertices.end());
+    out.valid = true;
+    return true;
+  }
+};
+
+}  // namespace
+
+ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
+  ConvexHull h;
+  h.vertices = subset;
+  if (subset.size() < 4) return h;
+  QuickHull q;
+  q.p.reserve(subset.size());
+  for (int i : subset) q.p.push_back(points.row(i).transpose().cast<double>());
+  for (const auto& x : q.p)
+    if (!x.allFinite()) return h;
+  ConvexHull out;
+  if (q.run(out, subset)) return out;
+  return qhull_hull(points, subset);
 }
 
 }  // namespace inspire

@@ -1,9 +1,7 @@
 #include "segmentation/convexity_merge.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <cstdint>
-#include <cstdlib>
 #include <cmath>
 #include <map>
 #include <limits>
@@ -301,7 +299,6 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   };
   std::vector<int> stamp(static_cast<size_t>(n), -1);
   int stamp_id = 0;
-  const bool debug = std::getenv("INSPIRE_SEG_DEBUG") != nullptr;
   // Every term is >= 0, so a partial sum at or above the threshold settles "no merge" (exactly:
   // a pair's cost only changes when one of its clusters does, and then it is recomputed).
   // Terms go cheapest first.
@@ -322,7 +319,7 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
       crease = static_cast<double>(creased) / static_cast<double>(edges.size());
       acc += o.crease_weight * crease;
     }
-    if (acc >= o.threshold && !debug) return acc;
+    if (acc >= o.threshold) return acc;
     if (o.global_weight > 0) {
       std::vector<int> u = sub[static_cast<size_t>(a)];
       u.insert(u.end(), sub[static_cast<size_t>(b)].begin(), sub[static_cast<size_t>(b)].end());
@@ -333,7 +330,7 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
                           : wmean(conc[static_cast<size_t>(a)], ma.size(), conc[static_cast<size_t>(b)], mb.size()));
       acc += o.global_weight * std::max(0.0, global);
     }
-    if (acc >= o.threshold && !debug) return acc;
+    if (acc >= o.threshold) return acc;
     const std::uint64_t seed = (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b) ^ (ma.size() << 16) ^ mb.size();
     if (can_chord && o.global_visibility_weight > 0) {
       const double gb = outside_share(ma, mb, o.chords, seed + 3);
@@ -341,7 +338,7 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
       gvis = gb - gw;
       acc += o.global_visibility_weight * std::max(0.0, gvis);
     }
-    if (acc >= o.threshold && !debug) return acc;
+    if (acc >= o.threshold) return acc;
     // Junction: samples of A u B within junction_radius of the common boundary.
     std::vector<int> bnd;
     bnd.reserve(2 * edges.size());
@@ -371,16 +368,13 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
       junction = cluster_concavity(P, ju, o.max_hull_points, N) - (o.use_max ? std::max(ca, cb) : wmean(ca, ja.size(), cb, jb.size()));
       acc += o.junction_weight * std::max(0.0, junction);
     }
-    if (acc >= o.threshold && !debug) return acc;
+    if (acc >= o.threshold) return acc;
     if (can_chord) {
       const double between = outside_share(ja, jb, o.chords, seed);
       const double within = 0.5 * (outside_share(ja, ja, o.chords / 2, seed + 1) + outside_share(jb, jb, o.chords / 2, seed + 2));
       vis = between - within;
       acc += o.visibility_weight * std::max(0.0, vis);
     }
-    if (debug)
-      std::fprintf(stderr, "pair %d(%zu) %d(%zu) edges %zu vis %.2f gvis %.2f crease %.2f junction %.5f global %.5f sdf %.2f -> %.2f\n", a,
-                   ma.size(), b, mb.size(), edges.size(), vis, gvis, crease, junction, global, sdf_term, acc);
     return acc;
   };
   std::map<std::pair<int, int>, double> cost;
@@ -391,7 +385,6 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
   while (!cost.empty() && live > std::max(1, o.min_clusters)) {
     const auto best = std::min_element(cost.begin(), cost.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
     if (best->second >= o.threshold) break;
-    if (debug) std::fprintf(stderr, "MERGE %d %d cost %.2f\n", best->first.first, best->first.second, best->second);
     const int a = best->first.first, b = best->first.second;  // merge b into a (a < b)
     ++r.merges;
     --live;

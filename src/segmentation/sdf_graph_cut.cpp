@@ -52,12 +52,25 @@ Gmm1d fit_gmm_1d(const std::vector<float>& x, int k, int iterations) {
   for (size_t j = 0; j < K; ++j)
     g.mean[j] = sorted[std::min(n - 1, static_cast<size_t>((static_cast<double>(j) + 0.5) / static_cast<double>(K) *
                                                           static_cast<double>(n)))];
-  std::vector<double> resp(n * K);
+  std::vector<double> resp(n * K), c0(K), half_inv_var(K);
   for (int it = 0; it < iterations; ++it) {
-    // E step.
+    // E step (the posterior of Gmm1d::posterior, with the per-component constants hoisted).
+    for (size_t j = 0; j < K; ++j) {
+      c0[j] = std::log(std::max(g.weight[j], 1e-300)) - 0.5 * std::log(2 * kPi * g.var[j]);
+      half_inv_var[j] = 0.5 / g.var[j];
+    }
     for (size_t i = 0; i < n; ++i) {
-      const auto p = g.posterior(x[i]);
-      std::copy(p.begin(), p.end(), resp.begin() + static_cast<std::ptrdiff_t>(i * K));
+      double* p = resp.data() + i * K;
+      double best = -1e300;
+      for (size_t j = 0; j < K; ++j) {
+        const double d = x[i] - g.mean[j];
+        p[j] = c0[j] - d * d * half_inv_var[j];
+        best = std::max(best, p[j]);
+      }
+      double sum = 0;
+      for (size_t j = 0; j < K; ++j) sum += (p[j] = std::exp(p[j] - best));
+      const double inv = 1.0 / sum;
+      for (size_t j = 0; j < K; ++j) p[j] *= inv;
     }
     // M step.
     double change = 0;
@@ -157,7 +170,10 @@ SdfGraphCutResult sdf_graph_cut(const SampleSet& samples, const SampleGraph& gra
     }
     edges.push_back({e.a, e.b, w});
   }
-  r.level = alpha_expansion(unary, L, edges).labels;
+  AlphaExpansionOptions ae;
+  ae.min_cycle_gain = options.min_cycle_gain;
+  ae.max_cycles = options.max_cycles;
+  r.level = alpha_expansion(unary, L, edges, {}, {}, ae).labels;
   r.cluster = label_components(graph, r.level, &r.num_clusters);
   return r;
 }

@@ -20,6 +20,10 @@ struct SdfGraphCutOptions {
   float sdf_sigma = 0.1f;    // edges whose normalized-SDF jump exceeds ~sigma are cheap to cut
   float crease_weight = 1.0f;  // 0: ignore normals; 1: edges across sharp normal turns cost less
   int em_iterations = 60;    // EM iterations for the mixture
+  // Alpha-expansion sweeps at most (it stops earlier when a sweep gains nothing, after about 3
+  // on the LPSB models). Capping at 2 measured worse: Rand index error of pliers 0.165 -> 0.23.
+  int max_cycles = 6;
+  double min_cycle_gain = 0;  // alpha-expansion stops after a sweep gaining less than this share of the energy
   // Per-sample mirror partner (from symmetry.h) or empty: the data terms of mirrored samples
   // are averaged so that the cut is symmetric.
   const std::vector<int>* mirror = nullptr;

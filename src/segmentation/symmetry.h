@@ -18,6 +18,7 @@ struct SymmetryOptions {
   float min_score = 0.75f;    // planes scoring below this are "no symmetry"
   int refine_iterations = 8;  // ICP-style plane refinements per candidate
   int max_points = 1000;      // samples used for fitting and scoring (an even subsample)
+  float converged = 1e-5f;    // refinement stops when normal and offset move less than this
 };
 
 struct SymmetryPlane {

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numeric>
 #include <random>
 
@@ -62,6 +63,51 @@ TEST(ConvexHull, DegenerateInputIsNotValid) {
   EXPECT_FALSE(h.valid);
   EXPECT_EQ(h.vertices.size(), 10u);
   EXPECT_EQ(h.facing_depth(Vec3(0, 0, 0), Vec3(1, 0, 0)), 0.0);
+}
+
+
+// The hull's invariants on clouds with coplanar, collinear and duplicated points (a grid on a
+// box's faces, duplicates, a thin slab): every input point inside or on it, every facet
+// plane supported by an input point, volume and area of the box where it is one.
+TEST(ConvexHull, GridsDuplicatesAndSlabsKeepTheHullInvariants) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  for (int t = 0; t < 60; ++t) {
+    const int kind = t % 3;
+    const int n = 20 + 10 * t;
+    MatX3f p(n, 3);
+    for (int i = 0; i < n; ++i) {
+      Vec3 v(u(rng), u(rng), u(rng));
+      if (kind == 0) {  // grid points on the faces of [0,1]^2 x [0,0.5] (and the corners)
+        v = Vec3(std::round(4 * v.x()) / 4, std::round(4 * v.y()) / 4, 0.5f * std::round(v.z()));
+        if (i < 8) v = Vec3(static_cast<float>(i & 1), static_cast<float>((i >> 1) & 1), 0.5f * static_cast<float>((i >> 2) & 1));
+      } else if (kind == 1) {  // duplicates
+        if (i % 3 == 1) v = p.row(i - 1).transpose();
+      } else {  // thin slab
+        v.z() *= 1e-3f;
+      }
+      p.row(i) = v;
+    }
+    const ConvexHull h = convex_hull(p, all(n));
+    ASSERT_TRUE(h.valid) << "trial " << t;
+    EXPECT_GT(h.volume, 0.0);
+    // Inside or on it: to ~1e-5 of the extent, ~1e-4 on thin slabs (points within the tolerance
+    // of a facet are not kept, and later facets can tilt past them by a few tolerances).
+    const double tol = kind == 2 ? 2e-4 : 1e-5;
+    for (int i = 0; i < n; ++i) EXPECT_GE(h.depth(p.row(i).transpose()), -tol) << "trial " << t << " point " << i;
+    for (const auto& pl : h.planes) {
+      double closest = 1e30;
+      for (int i = 0; i < n; ++i) closest = std::min(closest, std::abs(pl.head<3>().dot(p.row(i).transpose().cast<double>()) + pl[3]));
+      EXPECT_LT(closest, 1e-4) << "trial " << t;
+      EXPECT_NEAR(pl.head<3>().norm(), 1.0, 1e-9);
+    }
+    for (int v : h.vertices) EXPECT_TRUE(v >= 0 && v < n);
+    if (kind == 0) {
+      EXPECT_NEAR(h.volume, 0.5, 1e-6);
+      EXPECT_NEAR(h.area, 4.0, 1e-6);
+      EXPECT_EQ(h.vertices.size(), 8u);
+    }
+  }
 }
 
 }  // namespace

@@ -56,6 +56,21 @@ TEST(Symmetry, FindsThePlaneOfASymmetricShapeEvenWhenTilted) {
   EXPECT_GT(close, 0.9 * r.size());
 }
 
+// Refinement stops once the plane no longer moves: the same plane as running every iteration.
+TEST(Symmetry, ConvergedRefinementGivesThePlaneOfFullRefinement) {
+  const Affine t = Affine::translation(Vec3(0.1f, -0.05f, 0)) * Affine::rotation(Vec3(0, 0, 1), 0.35f);
+  const SampleSet r = sampled(synth::transformed(symmetric_shape(), t));
+  SymmetryOptions full;
+  full.converged = 0;  // never stops early
+  const SymmetryPlane a = detect_symmetry(r), b = detect_symmetry(r, full);
+  ASSERT_TRUE(a.found);
+  ASSERT_TRUE(b.found);
+  EXPECT_GT(std::abs(a.normal.dot(b.normal)), 0.999f);
+  EXPECT_NEAR(a.score, b.score, 0.02f);
+  const Vec3 x = r.P.colwise().mean().transpose();
+  EXPECT_NEAR(std::abs(a.signed_distance(x)), std::abs(b.signed_distance(x)), 0.01f);
+}
+
 TEST(Symmetry, AsymmetricShapeHasNoPlane) {
   Mesh m = synth::make_box(Vec3(0.6f, 0.15f, 0.15f), 0.03f);
   synth::append(m, synth::transformed(synth::make_box(Vec3(0.15f, 0.5f, 0.3f), 0.03f), Affine::translation(Vec3(0.2f, 0.3f, 0.1f))));
