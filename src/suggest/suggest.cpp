@@ -29,6 +29,30 @@ float max_similarity(const Signature& s, const std::vector<Signature>& set) {
   return best;
 }
 
+
+// What the page is sorted by (higher first) for a suggestion at 0-based `position` among its
+// model's suggestions (SuggestOptions::rank_mode), with the feedback factors applied.
+float rank_score_of(const Suggestion& sg, int position, const SuggestOptions& o, const Feedback& fb) {
+  float r = 0;
+  switch (o.rank_mode) {
+    case 1:  // walk order first, then novelty within a model
+      r = 1.0f / static_cast<float>(sg.model_rank) + 1e-3f * sg.novelty;
+      break;
+    case 2:  // novelty, discounted by walk position
+      r = sg.novelty / (1.0f + 0.25f * static_cast<float>(sg.model_rank - 1));
+      break;
+    case 3:  // position within its model first, then walk order
+      // (positive, so the feedback factors below move it the right way)
+      r = static_cast<float>(std::max(1, o.max_per_model) - position) + 0.5f / static_cast<float>(sg.model_rank);
+      break;
+    default:
+      r = sg.novelty * sg.retrieval_similarity;
+  }
+  if (!fb.liked.empty()) r *= 1.0f + o.feedback_weight * max_similarity(sg.signature, fb.liked);
+  if (!fb.disliked.empty()) r *= std::max(0.0f, 1.0f - o.feedback_weight * max_similarity(sg.signature, fb.disliked));
+  return r;
+}
+
 }  // namespace
 
 Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
@@ -254,24 +278,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         sg.retrieval_similarity = sim[static_cast<std::size_t>(mi)];
         sg.model_rank = report.model_rank;
         sg.share = m.segment_share[static_cast<std::size_t>(c.segment)];
-        switch (o.rank_mode) {
-          case 1:  // walk order first, then novelty within a model
-            sg.rank_score = 1.0f / static_cast<float>(report.model_rank) + 1e-3f * sg.novelty;
-            break;
-          case 2:  // novelty, discounted by walk position
-            sg.rank_score = sg.novelty / (1.0f + 0.25f * static_cast<float>(report.model_rank - 1));
-            break;
-          case 3:  // position within its model first, then walk order
-            // (positive, so the feedback factors below move it the right way)
-            sg.rank_score = static_cast<float>(std::max(1, o.max_per_model) - static_cast<int>(fresh.size())) +
-                            0.5f / static_cast<float>(report.model_rank);
-            break;
-          default:
-            sg.rank_score = sg.novelty * sg.retrieval_similarity;
-        }
-        if (!fb.liked.empty()) sg.rank_score *= 1.0f + o.feedback_weight * max_similarity(sg.signature, fb.liked);
-        if (!fb.disliked.empty())
-          sg.rank_score *= std::max(0.0f, 1.0f - o.feedback_weight * max_similarity(sg.signature, fb.disliked));
+        sg.rank_score = rank_score_of(sg, static_cast<int>(fresh.size()), o, fb);
         for (int f = 0; f < static_cast<int>(m.face_segment.size()); ++f)
           if (m.face_segment[static_cast<std::size_t>(f)] == c.segment) sg.faces.push_back(f);
         fresh.push_back(std::move(sg));

@@ -36,8 +36,14 @@ struct SuggestOptions {
   // Samples whose best query sample is better matched by a sample of another segment (the
   // query's part "belongs" to that segment) count score * (score / owner's score)^claim_power
   // towards their segment's mean: a missing part's samples land on query parts that other
-  // segments explain better. 0: plain mean (paper).
-  float claim_power = 0.0f;
+  // segments explain better. 0: plain mean (paper). Measured on LPSB part completion (304
+  // models, 100 tests, defaults otherwise): hit@4 / hit@12 / novelty@12 0.55 / 0.66 / 0.665
+  // with 0; 0.59 / 0.70 / 0.687 with 4; 0.60 / 0.74 / 0.689 with 8; 0.58 / 0.74 / 0.686 with
+  // 16; 0.57 / 0.74 / 0.677 with 64 (nearly hard ownership). Also tried and dropped:
+  // subtracting each sample's mean correspondence to 32 query samples (0.53 / 0.67 / 0.654),
+  // re-ordering each model's suggestions by their look-alikes among the other models'
+  // candidates (no better).
+  float claim_power = 8.0f;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model

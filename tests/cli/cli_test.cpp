@@ -183,4 +183,20 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   EXPECT_EQ(r.code, 0) << r.err;
   // A library indexed before segmentation existed has nothing to suggest from: clear error.
   EXPECT_TRUE(one_line_error(run_inspire("suggest " + quad.string() + " --library /nonexistent.inspire")));
+
+  // Part completion measured on the index of the folder, with every test listed.
+  r = run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library " + lib.string() +
+                  " --samples 1500 --max-queries 2 --per-test --json -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto ev = nlohmann::json::parse(r.out);
+  EXPECT_EQ(ev["count"].get<int>(), 2);
+  EXPECT_EQ(ev["tests"].size(), 2u);
+  EXPECT_TRUE(ev.contains("misses"));
+  // A library that is not an index of the folder, or no library at all: one clear line.
+  fs::create_directories(dir / "other" / "Chair");
+  fs::copy_file(query, dir / "other" / "Chair" / "7.off");
+  fs::copy_file(dir / "lib" / "Chair" / "7_labels.txt", dir / "other" / "Chair" / "7_labels.txt");
+  EXPECT_TRUE(one_line_error(run_inspire("eval suggestion --library-data " + (dir / "other").string() + " --library " +
+                                         lib.string() + " -q")));
+  EXPECT_NE(run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library /nonexistent.inspire -q").code, 0);
 }
