@@ -194,7 +194,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       // Which segment owns each query sample: the one of the model sample matching it best.
       std::vector<float> owner_score;
       std::vector<int> owner_segment;
-      if (o.claim_power > 0) {
+      if (o.claim_power > 0 || o.coverage_power > 0) {
         owner_score.assign(static_cast<std::size_t>(query.local.size()), 0.0f);
         owner_segment.assign(static_cast<std::size_t>(query.local.size()), -1);
         for (int i = 0; i < m.samples.size(); ++i) {
@@ -222,7 +222,12 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       for (int s = 0; s < m.num_segments; ++s) {
         const float share = m.segment_share[static_cast<std::size_t>(s)];
         if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share) continue;
-        const float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
+        float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
+        if (o.coverage_power > 0 && query.local.size() > 0) {
+          const float owned = static_cast<float>(std::count(owner_segment.begin(), owner_segment.end(), s));
+          const float ratio = owned / (share * static_cast<float>(query.local.size()));
+          mean *= std::pow(std::min(1.0f, ratio), o.coverage_power);
+        }
         w.top = std::max(w.top, mean);
         if (share <= o.max_segment_share) cands.push_back({mean, s});
       }

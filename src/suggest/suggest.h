@@ -44,6 +44,13 @@ struct SuggestOptions {
   // re-ordering each model's suggestions by their look-alikes among the other models'
   // candidates (no better).
   float claim_power = 8.0f;
+  // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
+  // the query samples it owns (see claim_power) and expected its share of the model times the
+  // query's samples: a part the query has owns about its share of the query. 0: off.
+  // Measured as claim_power (claim_power 8): hit@4 / hit@12 / novelty@12 0.60 / 0.74 / 0.689
+  // with 0; 0.61 / 0.77 / 0.700 with 0.5; 0.65 / 0.77 / 0.689 with 1; 0.64 / 0.78 / 0.682
+  // with 1.5; 0.61 / 0.74 / 0.670 with 3.
+  float coverage_power = 1.0f;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
