@@ -13,6 +13,7 @@
 
 #include "descriptors/local_signature.h"
 #include "descriptors/shape_diameter.h"
+#include "bench_util.h"
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
@@ -24,12 +25,7 @@ namespace {
 
 fs::path g_exe_dir;
 
-std::optional<fs::path> lpsb_dir() {
-  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && fs::is_directory(e)) return fs::path(e);
-  for (const fs::path& p : {g_exe_dir / "data" / "lpsb", g_exe_dir / ".." / "build" / "data" / "lpsb"})
-    if (fs::is_directory(p / "Airplane")) return p;
-  return std::nullopt;
-}
+std::optional<fs::path> lpsb_dir() { return inspire::bench::lpsb_dir(g_exe_dir); }
 
 // One model of each of a few classes (fixed choice, so runs compare).
 const std::vector<std::pair<std::string, std::string>> kModels = {

@@ -43,14 +43,18 @@ const Folder& folder() {
   return f;
 }
 
+SuggestionLibraryOptions eager() {
+  SuggestionLibraryOptions o;
+  o.lazy_local = false;
+  return o;
+}
+
 }  // namespace
 
 TEST(SuggestionLibrary, LazyLocalSignaturesEqualEagerOnes) {
   const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
   const SuggestionLibrary lazy = SuggestionLibrary::load(store);
-  SuggestionLibraryOptions eager_options;
-  eager_options.lazy_local = false;
-  const SuggestionLibrary eager = SuggestionLibrary::load(store, eager_options);
+  const SuggestionLibrary eager = SuggestionLibrary::load(store, ::eager());
   ASSERT_EQ(lazy.size(), 6);
   ASSERT_EQ(eager.size(), 6);
   EXPECT_EQ(lazy.skipped(), 0);
@@ -65,9 +69,7 @@ TEST(SuggestionLibrary, LazyLocalSignaturesEqualEagerOnes) {
 TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSuggestions) {
   const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
   const SuggestionLibrary lazy = SuggestionLibrary::load(store);
-  SuggestionLibraryOptions eager_options;
-  eager_options.lazy_local = false;
-  const SuggestionLibrary eager = SuggestionLibrary::load(store, eager_options);
+  const SuggestionLibrary eager = SuggestionLibrary::load(store, ::eager());
   std::vector<std::string> labels;
   const Mesh chair = generate_model("Chair", 7, 2010, &labels);
   AnalyzeOptions ao;
@@ -92,10 +94,8 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     ASSERT_TRUE(rw.add_blobs(victim, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}));
   }
   const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
-  SuggestionLibraryOptions eager_options;
-  eager_options.lazy_local = false;
   try {
-    (void)SuggestionLibrary::load(store, eager_options);
+    (void)SuggestionLibrary::load(store, eager());
     ADD_FAILURE() << "eager load accepted a damaged blob";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
