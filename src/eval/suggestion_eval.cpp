@@ -251,25 +251,28 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     } catch (const InputError&) {
     }
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    bool hit4 = false, hit12 = false;
-    for (std::size_t k = 0; k < r.suggestions.size() && k < 12; ++k) {
+    // Each suggestion judged once: its label, purity, and whether it is right.
+    struct Judged {
+      std::string label;
       double purity = 0;
-      const std::string lab = label_of(r.suggestions[k], &purity);
-      const bool right = lib_models[static_cast<std::size_t>(r.suggestions[k].model_index)].cls == m.cls && lab == cut_label;
-      hit12 = hit12 || right;
-      hit4 = hit4 || (right && k < 4);
-      nov += remaining.count(lab) ? 0 : 1;
-      ++nov_n;
-      pur += purity;
-      ++pur_n;
+      bool same_class = false, right = false;
+    };
+    std::vector<Judged> judged(r.suggestions.size());
+    int hit_rank = 0;  // first right suggestion, 1-based (0: none)
+    for (std::size_t k = 0; k < r.suggestions.size(); ++k) {
+      Judged& j = judged[k];
+      j.label = label_of(r.suggestions[k], &j.purity);
+      j.same_class = lib_models[static_cast<std::size_t>(r.suggestions[k].model_index)].cls == m.cls;
+      j.right = j.same_class && j.label == cut_label;
+      if (j.right && hit_rank == 0) hit_rank = static_cast<int>(k) + 1;
+      if (k < 12) {
+        nov += remaining.count(j.label) ? 0 : 1;
+        ++nov_n;
+        pur += j.purity;
+        ++pur_n;
+      }
     }
-    int hit_rank = 0;
-    for (std::size_t k = 0; k < r.suggestions.size() && hit_rank == 0; ++k) {
-      double purity = 0;
-      const std::string lab = label_of(r.suggestions[k], &purity);
-      if (lib_models[static_cast<std::size_t>(r.suggestions[k].model_index)].cls == m.cls && lab == cut_label)
-        hit_rank = static_cast<int>(k) + 1;
-    }
+    const bool hit12 = hit_rank >= 1 && hit_rank <= 12, hit4 = hit_rank >= 1 && hit_rank <= 4;
     // Why it missed (see SuggestionEvalResult::misses).
     std::string miss;
     int same_class = 0, with_part = 0;
@@ -293,14 +296,13 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     }
     if (o.per_test) {
       nlohmann::json page = nlohmann::json::array();
-      for (const Suggestion& sg : r.suggestions) {
-        double purity = 0;
-        const std::string lab = label_of(sg, &purity);
-        const bool same = lib_models[static_cast<std::size_t>(sg.model_index)].cls == m.cls;
+      for (std::size_t k = 0; k < r.suggestions.size(); ++k) {
+        const Suggestion& sg = r.suggestions[k];
+        const Judged& j = judged[k];
         page.push_back({{"id", sg.id}, {"model_rank", sg.model_rank}, {"novelty", sg.novelty}, {"score", sg.score},
-                        {"share", sg.share}, {"similarity", sg.retrieval_similarity}, {"same_class", same},
-                        {"label", lab}, {"right", same && lab == cut_label}, {"on_query", remaining.count(lab) > 0},
-                        {"purity", purity}});
+                        {"share", sg.share}, {"similarity", sg.retrieval_similarity}, {"same_class", j.same_class},
+                        {"label", j.label}, {"right", j.right}, {"on_query", remaining.count(j.label) > 0},
+                        {"purity", j.purity}});
       }
       res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},
                            {"miss", miss}, {"models_examined", r.models.size()}, {"same_class_models", same_class},

@@ -206,6 +206,9 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
           }
         }
       }
+      std::vector<int> owned(static_cast<std::size_t>(m.num_segments), 0);  // query samples each segment owns
+      for (int s : owner_segment)
+        if (s >= 0 && s < m.num_segments) ++owned[static_cast<std::size_t>(s)];
       for (int i = 0; i < m.samples.size(); ++i) {
         const int s = m.sample_segment[static_cast<std::size_t>(i)];
         if (s < 0 || s >= m.num_segments) continue;
@@ -224,8 +227,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share) continue;
         float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
         if (o.coverage_power > 0 && query.local.size() > 0) {
-          const float owned = static_cast<float>(std::count(owner_segment.begin(), owner_segment.end(), s));
-          const float ratio = owned / (share * static_cast<float>(query.local.size()));
+          const float ratio = static_cast<float>(owned[static_cast<std::size_t>(s)]) / (share * static_cast<float>(query.local.size()));
           mean *= std::pow(std::min(1.0f, ratio), o.coverage_power);
         }
         w.top = std::max(w.top, mean);
