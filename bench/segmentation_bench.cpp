@@ -5,9 +5,10 @@
 // and per-stage seconds. Samples with SDF are cached under --cache so that repeated runs only
 // pay for the segmentation.
 //
-//   segmentation_bench <data dir> [--cache DIR] [--per-model] [--repeat R] [--set option=value ...]
+//   segmentation_bench [<data dir>, default: the unpacked LPSB data] [--cache DIR] [--per-model] [--repeat R] [--set option=value ...]
 //
 // Prints one JSON object.
+#include <optional>
 #include <time.h>
 
 #include <algorithm>
@@ -21,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.h"
 #include "descriptors/shape_diameter.h"
 #include "eval/labeled_model.h"
 #include "eval/rand_index.h"
@@ -72,18 +74,22 @@ void write_cache(const fs::path& p, const SampleSet& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: %s <data dir> [--cache DIR] [--per-model]\n", argv[0]);
-    return 2;
+  // Without a folder (as `make bench` runs it): the unpacked LPSB data, when there is one.
+  std::optional<fs::path> data;
+  if (argc >= 2 && argv[1][0] != '-') data = argv[1];
+  else data = inspire::bench::lpsb_dir(fs::absolute(fs::path(argv[0])).parent_path());
+  if (!data) {
+    std::fprintf(stderr, "usage: %s [<data dir>] [--cache DIR] [--per-model] (no LPSB data found; skipped)\n", argv[0]);
+    return 0;
   }
   // One thread, as `inspire eval segmentation -j1` runs each model.
   tbb::global_control one_thread(tbb::global_control::max_allowed_parallelism, 1);
-  const fs::path dir = argv[1];
+  const fs::path dir = *data;
   fs::path cache;
   bool per_model = false;
   std::vector<std::string> sets;  // option=value overrides, for parameter studies
   int repeat = 1;                 // segment each model this many times, keep the least CPU time
-  for (int i = 2; i < argc; ++i) {
+  for (int i = argc >= 2 && argv[1][0] != '-' ? 2 : 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--cache" && i + 1 < argc) cache = argv[++i];
     if (a == "--per-model") per_model = true;
