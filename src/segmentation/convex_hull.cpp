@@ -237,7 +237,11 @@ struct QuickHull {
           eye = i;
         }
       }
-      // Visible faces: connected region around f0.
+      // Visible faces: connected region around f0, by the sign of the eye's distance (no eps).
+      // With an eps here a face the eye is barely above stays, its edge with the new face is
+      // reflex, and when the new face is a sliver the reflex angle is large: 12% of the merge's
+      // hulls failed the final check and went to Qhull. The eps above decides only which points
+      // become eyes.
       vis.resize(faces.size(), -1);
       visible.clear();
       horizon.clear();
@@ -250,7 +254,7 @@ struct QuickHull {
         for (int e = 0; e < 3; ++e) {
           const int g = faces[static_cast<size_t>(f)].nb[e];
           if (vis[static_cast<size_t>(g)] == step) continue;
-          if (dist(faces[static_cast<size_t>(g)], eye) > eps) {
+          if (dist(faces[static_cast<size_t>(g)], eye) > 0) {
             vis[static_cast<size_t>(g)] = step;
             stack.push_back(g);
           }
