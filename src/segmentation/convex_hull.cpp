@@ -85,6 +85,7 @@ ConvexHull qhull_hull(const MatX3f& points, const std::vector<int>& subset) {
   if (ran) {
     std::sort(out.vertices.begin(), out.vertices.end());
     out.valid = std::isfinite(out.volume) && out.volume > 0 && !out.planes.empty();
+    out.from_qhull = true;
     if (out.valid) return out;
   }
   return h;
@@ -378,6 +379,10 @@ ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
     if (!x.allFinite()) return h;
   ConvexHull out;
   if (q.run(out, subset)) return out;
+  return qhull_hull(points, subset);
+}
+
+ConvexHull convex_hull_qhull(const MatX3f& points, const std::vector<int>& subset) {
   return qhull_hull(points, subset);
 }
 

@@ -18,6 +18,7 @@ struct ConvexHull {
   std::vector<int> vertices;     // indices (into the caller's point list) of the hull's vertices
   // Facet planes (nx, ny, nz, d) with outward unit normal: n.x + d <= 0 inside the hull.
   std::vector<Eigen::Vector4d> planes;
+  bool from_qhull = false;        // made by the Qhull fallback (the quickhull refused the input)
 
   // Distance from x to the hull's boundary when x is inside (>= 0), negative outside.
   double depth(const Vec3& x) const;
@@ -31,5 +32,9 @@ struct ConvexHull {
 // `points`. Fewer than 4 points, or (near-)coplanar points, give valid = false with the
 // vertex list set to the subset itself. Thread-safe (reentrant Qhull, no shared state).
 ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset);
+
+// The same hull from Qhull alone (the fallback of convex_hull; the reference its tests compare
+// against). About 100 us of set-up per call.
+ConvexHull convex_hull_qhull(const MatX3f& points, const std::vector<int>& subset);
 
 }  // namespace inspire

@@ -1,8 +1,9 @@
-// Convex hulls (Qhull) and depths inside them.
+// Convex hulls (the quickhull and its Qhull fallback) and depths inside them.
 #include "segmentation/convex_hull.h"
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -108,6 +109,62 @@ TEST(ConvexHull, GridsDuplicatesAndSlabsKeepTheHullInvariants) {
       EXPECT_EQ(h.vertices.size(), 8u);
     }
   }
+}
+
+// Samples of a faceted surface (an octahedron with bevelled, slightly tilted facets; many
+// points coplanar to float precision, eyes next to edges of flat facets) as the segmentation
+// merge sees them: the quickhull makes every hull itself (before its visibility test used the
+// sign of the distance, about one in eight such sets fell back to Qhull) and agrees with Qhull.
+TEST(ConvexHull, FacetedSurfaceSamplesNeedNoFallbackAndAgreeWithQhull) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  // Triangles: each octant face of an octahedron split into 4, with the centre vertex pushed out
+  // a little (near-coplanar facets meeting at small angles).
+  std::vector<std::array<Vec3, 3>> tris;
+  for (int o = 0; o < 8; ++o) {
+    const Vec3 a((o & 1) ? 1.0f : -1.0f, 0, 0), b(0, (o & 2) ? 1.0f : -1.0f, 0), c(0, 0, (o & 4) ? 0.6f : -0.6f);
+    const Vec3 ab = 0.5f * (a + b), bc = 0.5f * (b + c), ca = 0.5f * (c + a);
+    const Vec3 m = (a + b + c) / 3.0f * 1.02f;
+    tris.push_back({a, ab, ca});
+    tris.push_back({b, bc, ab});
+    tris.push_back({c, ca, bc});
+    tris.push_back({ab, bc, m});
+    tris.push_back({bc, ca, m});
+    tris.push_back({ca, ab, m});
+  }
+  const int n = 3000;
+  MatX3f p(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const auto& t = tris[static_cast<size_t>(i) % tris.size()];
+    float r1 = u(rng), r2 = u(rng);
+    if (r1 + r2 > 1) {
+      r1 = 1 - r1;
+      r2 = 1 - r2;
+    }
+    p.row(i) = (t[0] + r1 * (t[1] - t[0]) + r2 * (t[2] - t[0])).transpose();
+  }
+  int fallbacks = 0, hulls = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    // A cluster: the points within a random radius of a random sample.
+    const Vec3 centre = p.row(static_cast<int>(u(rng) * (n - 1))).transpose();
+    const float radius = 0.2f + 0.8f * u(rng);
+    std::vector<int> sub;
+    for (int i = 0; i < n; ++i)
+      if ((p.row(i).transpose() - centre).norm() < radius) sub.push_back(i);
+    if (sub.size() < 10) continue;
+    const ConvexHull h = convex_hull(p, sub);
+    const ConvexHull ref = convex_hull_qhull(p, sub);
+    if (!ref.valid) continue;
+    ++hulls;
+    ASSERT_TRUE(h.valid) << "trial " << trial;
+    fallbacks += h.from_qhull ? 1 : 0;
+    EXPECT_NEAR(h.volume, ref.volume, 2e-4 * ref.volume) << "trial " << trial;
+    EXPECT_NEAR(h.area, ref.area, 2e-4 * ref.area) << "trial " << trial;
+    // Points within the tolerance of a facet (1e-5 of the extent, here about 2.5e-5) are not kept.
+    for (int i : sub) EXPECT_GE(h.depth(p.row(i).transpose()), -1e-4) << "trial " << trial;
+  }
+  EXPECT_GT(hulls, 150);
+  EXPECT_EQ(fallbacks, 0) << "of " << hulls << " hulls";
 }
 
 }  // namespace
