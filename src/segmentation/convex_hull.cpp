@@ -37,6 +37,26 @@ double ConvexHull::facing_depth(const Vec3& x, const Vec3& n) const {
 
 namespace {
 
+// Index of the first facet with the smallest v_j = -(a_j x + b_j y + c_j z + d_j) (the depth
+// of x under facet j), the planes stored as columns padded to a multiple of 4 (padding planes
+// give +inf); v receives every v_j. Same arithmetic, in the same order, as depth().
+__attribute__((target_clones("avx2", "default"))) int nearest_facet(const double* a, const double* b, const double* c,
+                                                                    const double* d, int count4, double x, double y,
+                                                                    double z, double* v) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  double m[4] = {inf, inf, inf, inf};
+  for (int j = 0; j < count4; j += 4)
+    for (int l = 0; l < 4; ++l) {
+      const double t = -(a[j + l] * x + b[j + l] * y + c[j + l] * z + d[j + l]);
+      v[j + l] = t;
+      m[l] = t < m[l] ? t : m[l];
+    }
+  const double lo = std::min(std::min(m[0], m[1]), std::min(m[2], m[3]));
+  for (int j = 0; j < count4; ++j)
+    if (v[j] == lo) return j;
+  return -1;
+}
+
 // Qhull: the fallback when the quickhull below meets a configuration it does not trust.
 ConvexHull qhull_hull(const MatX3f& points, const std::vector<int>& subset) {
   ConvexHull h;
@@ -300,7 +320,7 @@ struct QuickHull {
       if (!ok) return false;
       for (int id : new_faces) pending.push_back(id);
       // Outside points of the removed faces go to the first new face they are outside of, or
-      // else to any other face they are outside of (a point can be outside a face that
+      // else to a horizon face they are outside of (a point can be outside a face that
       // survives); points outside none are inside the new hull.
       for (int f : visible) faces[static_cast<size_t>(f)].alive = false;
       for (int f : visible) {
@@ -314,8 +334,14 @@ struct QuickHull {
               to = id;
               break;
             }
-          for (int g = 0; to < 0 && g < static_cast<int>(faces.size()); ++g)
-            if (faces[static_cast<size_t>(g)].alive && dist(faces[static_cast<size_t>(g)], i) > eps) to = g;
+          // A point above a surviving face is above a horizon face: the faces it is above form
+          // a connected region (the hull is convex) that runs from a removed face to that face,
+          // so it crosses the horizon. (Checking every face instead: the same 304 LPSB
+          // segmentations, 5% slower merge.)
+          for (size_t k = 0; to < 0 && k < new_faces.size(); ++k) {
+            const int g = faces[static_cast<size_t>(new_faces[k])].nb[0];
+            if (dist(faces[static_cast<size_t>(g)], i) > eps) to = g;
+          }
           if (to < 0) continue;
           if (faces[static_cast<size_t>(to)].outside.empty()) pending.push_back(to);
           faces[static_cast<size_t>(to)].outside.push_back(i);
@@ -367,6 +393,43 @@ struct QuickHull {
 };
 
 }  // namespace
+
+double ConvexHull::mean_depth(const MatX3f& P, const MatX3f* normals, const std::vector<int>& pts) const {
+  if (!valid || planes.empty() || pts.empty()) return 0.0;
+  const int F = static_cast<int>(planes.size());
+  const int F4 = (F + 3) / 4 * 4;
+  thread_local std::vector<double> buf;  // 5 columns of F4: a, b, c, d, scratch
+  buf.resize(static_cast<size_t>(5 * F4));
+  double* a = buf.data();
+  double* b = a + F4;
+  double* c = b + F4;
+  double* d = c + F4;
+  double* v = d + F4;
+  for (int j = 0; j < F4; ++j) {
+    const bool pad = j >= F;
+    a[j] = pad ? 0.0 : planes[static_cast<size_t>(j)][0];
+    b[j] = pad ? 0.0 : planes[static_cast<size_t>(j)][1];
+    c[j] = pad ? 0.0 : planes[static_cast<size_t>(j)][2];
+    d[j] = pad ? -std::numeric_limits<double>::infinity() : planes[static_cast<size_t>(j)][3];
+  }
+  thread_local std::vector<char> is_vertex;
+  if (is_vertex.size() < static_cast<size_t>(P.rows())) is_vertex.resize(static_cast<size_t>(P.rows()), 0);
+  for (int i : vertices) is_vertex[static_cast<size_t>(i)] = 1;
+  double sum = 0;
+  for (int i : pts) {
+    if (is_vertex[static_cast<size_t>(i)]) continue;
+    const int j = nearest_facet(a, b, c, d, F4, P(i, 0), P(i, 1), P(i, 2), v);
+    if (j < 0 || !(v[j] > 0)) continue;
+    if (normals) {
+      const double facing = a[j] * (*normals)(i, 0) + b[j] * (*normals)(i, 1) + c[j] * (*normals)(i, 2);
+      if (facing > 0) sum += v[j];
+    } else {
+      sum += v[j];
+    }
+  }
+  for (int i : vertices) is_vertex[static_cast<size_t>(i)] = 0;
+  return sum / static_cast<double>(pts.size());
+}
 
 ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset) {
   ConvexHull h;

@@ -26,6 +26,12 @@ struct ConvexHull {
   // else 0: the inner side of a thin shell (cup, vase, table top) faces away from the hull and
   // is not a dent, while a crease between two parts faces the facet bridging it.
   double facing_depth(const Vec3& x, const Vec3& n) const;
+  // The mean over the rows `pts` of `P` (N by 3) of facing_depth(P_i, N_i), or of
+  // max(0, depth(P_i)) when `normals` is null: how deep a point set lies inside the hull (the
+  // merge's concavity). Equal to the per-point calls up to rounding (hull vertices, at depth 0,
+  // are skipped; the facets are scanned four at a time, AVX2 where the CPU has it). 0 when not
+  // valid or pts is empty.
+  double mean_depth(const MatX3f& P, const MatX3f* normals, const std::vector<int>& pts) const;
 };
 
 // Hull of the rows `subset` of `points` (N by 3). Indices in the result refer to rows of

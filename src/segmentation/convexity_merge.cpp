@@ -29,11 +29,7 @@ double concavity_of(const MatX3f& P, const std::vector<int>& pts, const MatX3f* 
                     const std::vector<int>* hull_points = nullptr, std::vector<int>* hull_vertices = nullptr) {
   const ConvexHull h = convex_hull(P, hull_points ? *hull_points : pts);
   if (hull_vertices) *hull_vertices = h.valid ? h.vertices : (hull_points ? *hull_points : pts);
-  if (!h.valid) return 0.0;
-  double sum = 0;
-  for (int i : pts)
-    sum += N ? h.facing_depth(P.row(i).transpose(), N->row(i).transpose()) : std::max(0.0, h.depth(P.row(i).transpose()));
-  return sum / static_cast<double>(pts.size());
+  return h.mean_depth(P, N, pts);
 }
 
 struct CrossEdge {

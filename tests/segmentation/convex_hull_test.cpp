@@ -167,5 +167,31 @@ TEST(ConvexHull, FacetedSurfaceSamplesNeedNoFallbackAndAgreeWithQhull) {
   EXPECT_EQ(fallbacks, 0) << "of " << hulls << " hulls";
 }
 
+// The batch mean equals the mean of the per-point calls (hull vertices included there).
+TEST(ConvexHull, MeanDepthIsTheMeanOfThePerPointDepths) {
+  std::mt19937 rng(9);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  const MatX3f p = cube_points(300, 4);
+  MatX3f normals(p.rows(), 3);
+  for (int i = 0; i < p.rows(); ++i) normals.row(i) = Vec3(g(rng), g(rng), g(rng)).normalized().transpose();
+  std::vector<int> hull_of, pts;
+  for (int i = 0; i < p.rows(); ++i) (i % 3 == 0 ? hull_of : pts).push_back(i);
+  pts.insert(pts.end(), hull_of.begin(), hull_of.begin() + 40);  // some hull vertices among them
+  const ConvexHull h = convex_hull(p, hull_of);
+  ASSERT_TRUE(h.valid);
+  double facing = 0, plain = 0;
+  for (int i : pts) {
+    facing += h.facing_depth(p.row(i).transpose(), normals.row(i).transpose());
+    plain += std::max(0.0, h.depth(p.row(i).transpose()));
+  }
+  const double n = static_cast<double>(pts.size());
+  EXPECT_GT(plain / n, 0.01);
+  EXPECT_GT(plain, facing);
+  EXPECT_NEAR(h.mean_depth(p, &normals, pts), facing / n, 1e-12);
+  EXPECT_NEAR(h.mean_depth(p, nullptr, pts), plain / n, 1e-12);
+  EXPECT_EQ(h.mean_depth(p, nullptr, {}), 0.0);
+  EXPECT_EQ(ConvexHull{}.mean_depth(p, nullptr, pts), 0.0);
+}
+
 }  // namespace
 }  // namespace inspire
