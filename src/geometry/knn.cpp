@@ -31,7 +31,9 @@ struct FlatCloud {
 // Type-erased tree so that D = 3 and 4 get the fixed-dimension (faster) nanoflann code.
 struct TreeBase {
   virtual ~TreeBase() = default;
-  virtual int knn(const float* q, int k, int* idx, float* d2) const = 0;
+  // bound2 > 0 starts the search with that worst distance instead of +inf (nanoflann's result
+  // set reads its worst distance from the last slot, which stays untouched until k hits are in).
+  virtual int knn(const float* q, int k, int* idx, float* d2, float bound2 = 0) const = 0;
   virtual void radius(const float* q, float r2, std::vector<std::pair<int, float>>& out) const = 0;
 };
 
@@ -42,9 +44,10 @@ struct Tree final : TreeBase {
   Index index;
   Tree(const FlatCloud& cloud, int dim, int leaf)
       : index(dim, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<size_t>(leaf))) {}
-  int knn(const float* q, int k, int* idx, float* d2) const override {
+  int knn(const float* q, int k, int* idx, float* d2, float bound2) const override {
     nanoflann::KNNResultSet<float, int, int> rs(k);
     rs.init(idx, d2);
+    if (bound2 > 0) d2[k - 1] = bound2;
     index.findNeighbors(rs, q, nanoflann::SearchParams());
     return rs.size();
   }
@@ -140,6 +143,33 @@ KnnHit KnnIndex::nearest(const float* query) const {
   float d2 = 0;
   if (impl_->tree->knn(query, 1, &idx, &d2) == 1) h = {idx, d2};
   return h;
+}
+
+int KnnIndex::knn_within(const float* query, int k, float bound2, int* indices, float* dist2) const {
+  if (!impl_ || !impl_->tree || k <= 0) return 0;
+  if (!(bound2 > 0) || !std::isfinite(bound2)) return impl_->tree->knn(query, k, indices, dist2);
+  const int got = impl_->tree->knn(query, k, indices, dist2, bound2);
+  if (got >= std::min(k, impl_->n)) return got;
+  return impl_->tree->knn(query, k, indices, dist2);
+}
+
+KnnHit KnnIndex::nearest_within(const float* query, float bound2) const {
+  KnnHit h;
+  if (!impl_ || !impl_->tree) return h;
+  int idx = -1;
+  float d2 = 0;
+  if (knn_within(query, 1, bound2, &idx, &d2) == 1) h = {idx, d2};
+  return h;
+}
+
+float KnnIndex::bound_to(const float* query, int i) const {
+  const float* p = point(i);
+  double s = 0;
+  for (int d = 0; d < impl_->dim; ++d) {
+    const double t = static_cast<double>(query[d]) - p[d];
+    s += t * t;
+  }
+  return static_cast<float>(s * (1.0 + 1e-5)) + 1e-30f;
 }
 
 std::vector<int> KnnIndex::knn_self(int k, std::vector<float>* dist2) const {

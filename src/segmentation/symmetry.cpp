@@ -25,13 +25,23 @@ float mean_nn_distance(const KnnIndex& index) {
   return c ? static_cast<float>(s / c) : 0.0f;
 }
 
+// The nearest sample to q; `hint` is the match of the same sample under the previous plane
+// (-1: none) and is updated (the planes of successive refinements are close, so the previous
+// match bounds the search: the same answers, about half the tree visits).
+KnnHit nearest_hinted(const KnnIndex& index, const Vec3& q, int& hint) {
+  const KnnHit h = hint >= 0 ? index.nearest_within(q.data(), index.bound_to(q.data(), hint)) : index.nearest(q.data());
+  hint = h.index;
+  return h;
+}
+
 float score_plane(const SampleSet& s, const std::vector<int>& subset, const KnnIndex& index, const SymmetryPlane& pl,
-                  float dist, float sdf_tol) {
+                  float dist, float sdf_tol, std::vector<int>& hints) {
   const bool sdf = static_cast<int>(s.sdf.size()) == s.size();
   int good = 0;
-  for (int i : subset) {
+  for (size_t k = 0; k < subset.size(); ++k) {
+    const int i = subset[k];
     const Vec3 q = pl.reflect(s.P.row(i).transpose());
-    const KnnHit h = index.nearest(q.data());
+    const KnnHit h = nearest_hinted(index, q, hints[k]);
     if (h.index < 0 || !(h.dist2 <= dist * dist)) continue;
     if (sdf && std::abs(s.sdf[static_cast<size_t>(i)] - s.sdf[static_cast<size_t>(h.index)]) > sdf_tol) continue;
     ++good;
@@ -68,8 +78,10 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
   std::vector<int> sub;
   const int step = std::max(1, n / options.max_points);
   for (int i = 0; i < n; i += step) sub.push_back(i);
+  std::vector<int> hints(sub.size());
   for (const Vec3& n0 : cands) {
     if (!n0.allFinite()) continue;
+    std::fill(hints.begin(), hints.end(), -1);
     SymmetryPlane pl;
     pl.normal = n0;
     pl.offset = n0.dot(c);
@@ -80,10 +92,10 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
       double osum = 0;
       int cnt = 0;
       const float loose = 2.0f * dist;
-      for (int i : sub) {
-        const Vec3 p = samples.P.row(i).transpose();
+      for (size_t k = 0; k < sub.size(); ++k) {
+        const Vec3 p = samples.P.row(sub[k]).transpose();
         const Vec3 q = pl.reflect(p);
-        const KnnHit h = index.nearest(q.data());
+        const KnnHit h = nearest_hinted(index, q, hints[k]);
         if (h.index < 0 || !(h.dist2 <= loose * loose)) continue;
         const Vec3 m = samples.P.row(h.index).transpose();
         Vec3 d = p - m;  // ideally along the normal
@@ -105,9 +117,9 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
       // Re-centre the offset with the updated normal.
       double o2 = 0;
       int c2 = 0;
-      for (int i : sub) {
-        const Vec3 p = samples.P.row(i).transpose();
-        const KnnHit h = index.nearest(pl.reflect(p).data());
+      for (size_t k = 0; k < sub.size(); ++k) {
+        const Vec3 p = samples.P.row(sub[k]).transpose();
+        const KnnHit h = nearest_hinted(index, pl.reflect(p), hints[k]);
         if (h.index < 0 || !(h.dist2 <= loose * loose)) continue;
         o2 += pl.normal.dot(0.5f * (p + samples.P.row(h.index).transpose()));
         ++c2;
@@ -118,7 +130,7 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
       // segment exactly as before, two Mech models change, both for the better).
       if ((pl.normal - prev_normal).norm() < options.converged && std::abs(pl.offset - prev_offset) < options.converged) break;
     }
-    pl.score = score_plane(samples, sub, index, pl, dist, options.sdf_tolerance);
+    pl.score = score_plane(samples, sub, index, pl, dist, options.sdf_tolerance, hints);
     if (pl.score > best.score) best = pl;
   }
   // Canonical orientation: the normal's largest component positive.
