@@ -57,6 +57,21 @@ __attribute__((target_clones("avx2", "default"))) int nearest_facet(const double
   return -1;
 }
 
+// The largest n . x + d over points stored as columns (x, y, z) padded to a multiple of 4:
+// how far the highest point lies above the plane. Same arithmetic as QuickHull::dist.
+__attribute__((target_clones("avx2", "default"))) double highest_above(double nx, double ny, double nz, double d,
+                                                                       const double* x, const double* y, const double* z,
+                                                                       int count4) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  double m[4] = {-inf, -inf, -inf, -inf};
+  for (int j = 0; j < count4; j += 4)
+    for (int l = 0; l < 4; ++l) {
+      const double t = nx * x[j + l] + ny * y[j + l] + nz * z[j + l] + d;
+      m[l] = t > m[l] ? t : m[l];
+    }
+  return std::max(std::max(m[0], m[1]), std::max(m[2], m[3]));
+}
+
 // Qhull: the fallback when the quickhull below meets a configuration it does not trust.
 ConvexHull qhull_hull(const MatX3f& points, const std::vector<int>& subset) {
   ConvexHull h;
@@ -373,12 +388,19 @@ struct QuickHull {
     const double tol = 10 * eps;
     out.planes.clear();
     out.planes.reserve(static_cast<size_t>(alive));
+    // Vertex coordinates as columns padded to a multiple of 4 (with copies of the first).
+    const int V4 = (static_cast<int>(verts.size()) + 3) / 4 * 4;
+    std::vector<double> cols(static_cast<size_t>(3 * V4));
+    for (int k = 0; k < V4; ++k) {
+      const Eigen::Vector3d& x = p[static_cast<size_t>(verts[static_cast<size_t>(k < static_cast<int>(verts.size()) ? k : 0)])];
+      for (int d = 0; d < 3; ++d) cols[static_cast<size_t>(d * V4 + k)] = x[d];
+    }
     for (const auto& f : faces) {
       if (!f.alive) continue;
       // Convexity: every vertex under every facet plane (a local, per-edge test would pass two
       // coplanar triangles folded onto each other).
-      for (int v : verts)
-        if (dist(f, v) > tol) return false;
+      if (highest_above(f.n.x(), f.n.y(), f.n.z(), f.d, cols.data(), cols.data() + V4, cols.data() + 2 * V4, V4) > tol)
+        return false;
       out.planes.emplace_back(f.n.x(), f.n.y(), f.n.z(), f.d);
     }
     if (!(vol > 0) || !std::isfinite(vol)) return false;
