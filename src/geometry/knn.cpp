@@ -162,6 +162,15 @@ KnnHit KnnIndex::nearest_within(const float* query, float bound2) const {
   return h;
 }
 
+KnnHit KnnIndex::nearest_below(const float* query, float max_dist2) const {
+  KnnHit h;
+  if (!impl_ || !impl_->tree || !(max_dist2 > 0)) return h;
+  int idx = -1;
+  float d2 = 0;
+  if (impl_->tree->knn(query, 1, &idx, &d2, max_dist2) == 1) h = {idx, d2};
+  return h;
+}
+
 float KnnIndex::bound_to(const float* query, int i) const {
   const float* p = point(i);
   double s = 0;

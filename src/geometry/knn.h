@@ -65,6 +65,9 @@ class KnnIndex {
   // (fewer than min(k, size()) points within it) costs a second, plain search.
   int knn_within(const float* query, int k, float bound2, int* indices, float* dist2) const;
   KnnHit nearest_within(const float* query, float bound2) const;
+  // The nearest point with squared distance below max_dist2 (index -1 when there is none): for
+  // callers that drop farther matches anyway; the bound prunes the search from the start.
+  KnnHit nearest_below(const float* query, float max_dist2) const;
   // Squared distance between `query` and the stored point i, inflated to cover the tree's own
   // rounding: a bound for knn_within() from a candidate.
   float bound_to(const float* query, int i) const;

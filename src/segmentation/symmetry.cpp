@@ -25,11 +25,16 @@ float mean_nn_distance(const KnnIndex& index) {
   return c ? static_cast<float>(s / c) : 0.0f;
 }
 
-// The nearest sample to q; `hint` is the match of the same sample under the previous plane
-// (-1: none) and is updated (the planes of successive refinements are close, so the previous
-// match bounds the search: the same answers, about half the tree visits).
-KnnHit nearest_hinted(const KnnIndex& index, const Vec3& q, int& hint) {
-  const KnnHit h = hint >= 0 ? index.nearest_within(q.data(), index.bound_to(q.data(), hint)) : index.nearest(q.data());
+// The nearest sample to q when it lies within max_dist (the callers drop farther matches), else
+// index -1. `hint` is the match of the same sample under the previous plane (-1: none) and is
+// updated: the planes of successive refinements are close, so the previous match bounds the
+// search, and so does max_dist (the same accepted matches; far fewer tree visits, most of all
+// for the wrong candidate planes, whose reflections match little).
+KnnHit nearest_hinted(const KnnIndex& index, const Vec3& q, float max_dist, int& hint) {
+  float bound = static_cast<float>(static_cast<double>(max_dist) * max_dist * (1.0 + 1e-5)) + 1e-30f;
+  if (hint >= 0) bound = std::min(bound, index.bound_to(q.data(), hint));
+  KnnHit h = index.nearest_below(q.data(), bound);
+  if (h.index >= 0 && !(h.dist2 <= max_dist * max_dist)) h.index = -1;
   hint = h.index;
   return h;
 }
@@ -41,8 +46,8 @@ float score_plane(const SampleSet& s, const std::vector<int>& subset, const KnnI
   for (size_t k = 0; k < subset.size(); ++k) {
     const int i = subset[k];
     const Vec3 q = pl.reflect(s.P.row(i).transpose());
-    const KnnHit h = nearest_hinted(index, q, hints[k]);
-    if (h.index < 0 || !(h.dist2 <= dist * dist)) continue;
+    const KnnHit h = nearest_hinted(index, q, dist, hints[k]);
+    if (h.index < 0) continue;
     if (sdf && std::abs(s.sdf[static_cast<size_t>(i)] - s.sdf[static_cast<size_t>(h.index)]) > sdf_tol) continue;
     ++good;
   }
@@ -95,8 +100,8 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
       for (size_t k = 0; k < sub.size(); ++k) {
         const Vec3 p = samples.P.row(sub[k]).transpose();
         const Vec3 q = pl.reflect(p);
-        const KnnHit h = nearest_hinted(index, q, hints[k]);
-        if (h.index < 0 || !(h.dist2 <= loose * loose)) continue;
+        const KnnHit h = nearest_hinted(index, q, loose, hints[k]);
+        if (h.index < 0) continue;
         const Vec3 m = samples.P.row(h.index).transpose();
         Vec3 d = p - m;  // ideally along the normal
         osum += pl.normal.dot(0.5f * (p + m));
@@ -119,8 +124,8 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
       int c2 = 0;
       for (size_t k = 0; k < sub.size(); ++k) {
         const Vec3 p = samples.P.row(sub[k]).transpose();
-        const KnnHit h = nearest_hinted(index, pl.reflect(p), hints[k]);
-        if (h.index < 0 || !(h.dist2 <= loose * loose)) continue;
+        const KnnHit h = nearest_hinted(index, pl.reflect(p), loose, hints[k]);
+        if (h.index < 0) continue;
         o2 += pl.normal.dot(0.5f * (p + samples.P.row(h.index).transpose()));
         ++c2;
       }
@@ -151,8 +156,9 @@ std::vector<int> mirror_partners(const SampleSet& samples, const SymmetryPlane& 
   const KnnIndex index(samples.P);
   for (int i = 0; i < n; ++i) {
     const Vec3 q = plane.reflect(samples.P.row(i).transpose());
-    const KnnHit h = index.nearest(q.data());
-    if (h.index >= 0 && h.dist2 <= max_dist * max_dist) out[static_cast<size_t>(i)] = h.index;
+    int none = -1;
+    const KnnHit h = nearest_hinted(index, q, max_dist, none);
+    if (h.index >= 0) out[static_cast<size_t>(i)] = h.index;
   }
   return out;
 }
