@@ -145,23 +145,6 @@ KnnHit KnnIndex::nearest(const float* query) const {
   return h;
 }
 
-int KnnIndex::knn_within(const float* query, int k, float bound2, int* indices, float* dist2) const {
-  if (!impl_ || !impl_->tree || k <= 0) return 0;
-  if (!(bound2 > 0) || !std::isfinite(bound2)) return impl_->tree->knn(query, k, indices, dist2);
-  const int got = impl_->tree->knn(query, k, indices, dist2, bound2);
-  if (got >= std::min(k, impl_->n)) return got;
-  return impl_->tree->knn(query, k, indices, dist2);
-}
-
-KnnHit KnnIndex::nearest_within(const float* query, float bound2) const {
-  KnnHit h;
-  if (!impl_ || !impl_->tree) return h;
-  int idx = -1;
-  float d2 = 0;
-  if (knn_within(query, 1, bound2, &idx, &d2) == 1) h = {idx, d2};
-  return h;
-}
-
 KnnHit KnnIndex::nearest_below(const float* query, float max_dist2) const {
   KnnHit h;
   if (!impl_ || !impl_->tree || !(max_dist2 > 0)) return h;

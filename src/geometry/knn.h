@@ -58,18 +58,12 @@ class KnnIndex {
   // The nearest point to `query` (index -1 when the index is empty).
   KnnHit nearest(const float* query) const;
 
-  // knn() and nearest() for a caller that already has k candidate points near the query (the
-  // previous face's neighbours, last iteration's match): `bound2` is a squared distance at
-  // least the k-th smallest of the candidates' distances, so the search skips everything
-  // farther from the start. Same results as knn() / nearest(); a bound that turns out too small
-  // (fewer than min(k, size()) points within it) costs a second, plain search.
-  int knn_within(const float* query, int k, float bound2, int* indices, float* dist2) const;
-  KnnHit nearest_within(const float* query, float bound2) const;
-  // The nearest point with squared distance below max_dist2 (index -1 when there is none): for
-  // callers that drop farther matches anyway; the bound prunes the search from the start.
+  // The nearest point with squared distance below max_dist2 (index -1 when there is none), the
+  // search pruned by that bound from the start: for callers that drop farther matches anyway,
+  // or that know a candidate (bound_to) such as last iteration's match.
   KnnHit nearest_below(const float* query, float max_dist2) const;
   // Squared distance between `query` and the stored point i, inflated to cover the tree's own
-  // rounding: a bound for knn_within() from a candidate.
+  // rounding: nearest_below(query, bound_to(query, i)) always finds a point (i or a nearer one).
   float bound_to(const float* query, int i) const;
 
   // For every stored point, its k nearest other stored points (itself excluded), nearest first:

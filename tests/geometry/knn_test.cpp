@@ -1,5 +1,5 @@
-// The kNN index against brute force: knn, nearest, radius, knn_self, and the bounded searches
-// (knn_within, nearest_within, nearest_below) that start from a known bound.
+// The kNN index against brute force: knn, nearest, radius, knn_self, and nearest_below (a search
+// that starts from a known bound).
 #include "geometry/knn.h"
 
 #include <gtest/gtest.h>
@@ -77,36 +77,24 @@ TEST(KnnIndex, KnnSelfExcludesThePointAndPadsShortRows) {
   EXPECT_EQ(short_rows[2], -1);
 }
 
-// The bounded searches give exactly the plain search's answers, whether the bound comes from
-// the right candidates, from a loose one, or is too small (then knn_within searches again).
-TEST(KnnIndex, BoundedSearchesGiveThePlainAnswers) {
+// nearest_below: the plain nearest whenever it lies below the bound (from the right candidate,
+// from a loose one), none when it does not.
+TEST(KnnIndex, BoundedNearestGivesThePlainAnswer) {
   const MatX3f p = random_points(2000, 5);
   const KnnIndex index(p);
   const MatX3f queries = random_points(300, 6);
   std::mt19937 rng(7);
   std::uniform_int_distribution<int> pick(0, 1999);
-  const int k = 8;
-  std::vector<int> idx(k), idx_b(k);
-  std::vector<float> d2(k), d2_b(k);
   for (int t = 0; t < queries.rows(); ++t) {
     const Vec3 q = queries.row(t).transpose();
-    const int got = index.knn(q.data(), k, idx.data(), d2.data());
-    ASSERT_EQ(got, k);
-    // Exact bound: the k-th distance itself (bound_to inflates it past the tree's rounding).
-    const float tight = index.bound_to(q.data(), idx[k - 1]);
-    EXPECT_GE(tight, d2[k - 1]);
-    // Loose bound: the farthest of k random points.
-    float loose = 0;
-    for (int j = 0; j < k; ++j) loose = std::max(loose, index.bound_to(q.data(), pick(rng)));
-    for (float bound : {tight, loose, 0.25f * d2[0], 0.0f}) {
-      ASSERT_EQ(index.knn_within(q.data(), k, bound, idx_b.data(), d2_b.data()), k) << "query " << t;
-      for (int j = 0; j < k; ++j) EXPECT_EQ(idx_b[j], idx[j]) << "query " << t << " bound " << bound;
-    }
     const KnnHit n = index.nearest(q.data());
-    EXPECT_EQ(index.nearest_within(q.data(), loose).index, n.index);
-    EXPECT_EQ(index.nearest_within(q.data(), 0.5f * n.dist2).index, n.index);  // too small: searched again
-    // nearest_below: the nearest when it lies below the bound, none otherwise.
-    EXPECT_EQ(index.nearest_below(q.data(), index.bound_to(q.data(), n.index)).index, n.index);
+    const float tight = index.bound_to(q.data(), n.index);
+    EXPECT_GE(tight, n.dist2);
+    EXPECT_EQ(index.nearest_below(q.data(), tight).index, n.index) << "query " << t;
+    const int other = pick(rng);
+    const KnnHit loose = index.nearest_below(q.data(), index.bound_to(q.data(), other));
+    EXPECT_EQ(loose.index, n.index) << "query " << t;
+    EXPECT_NEAR(loose.dist2, n.dist2, 1e-7f);
     EXPECT_EQ(index.nearest_below(q.data(), 0.99f * n.dist2).index, -1);
     EXPECT_EQ(index.nearest_below(q.data(), 0.0f).index, -1);
   }
