@@ -15,8 +15,14 @@ struct FaceTransferOptions {
   int neighbours = 8;            // nearest samples of a face centroid that vote
   float own_sample_weight = 2;   // vote weight of a sample lying on the face itself (others: 1)
   bool regularize = true;        // run the boundary-smoothing graph cut
-  float smoothness = 1.0f;       // weight of the boundary term against the vote term
-  float crease_sigma = 0.6f;     // dihedral angle (radians) over which a boundary gets cheap
+  // Weight of the boundary term against the vote term, and the dihedral angle (radians) over
+  // which a boundary gets cheap. Were 1.0 and 0.6; a strong boundary term that follows creases
+  // closely measured better on the 304 LPSB models (bench/segmentation_bench, Rand index
+  // error / against labels): 0.1246 / 0.0958 at 1.0 and 0.6; 0.1216 at 10; 0.1200 / 0.0903 at
+  // 40; 0.1199 at 100; 0.1194 / 0.0897 at 40 and 0.4 (0.1208 at 40 and 0.9). About 250 of the
+  // 304 models gain; fish lose a little (their small fins erode: 0.191 -> 0.197).
+  float smoothness = 40.0f;
+  float crease_sigma = 0.4f;
   float vote_floor = 0.05f;      // pseudo-count per label in the data term
   float min_region_area = 0.004f;  // label regions below this share of the total area join a neighbour
   bool parallel = true;          // vote over faces with TBB (false: all on the calling thread)
