@@ -24,8 +24,10 @@ TEST(SegmentationEval, SmallRealDataBelowCeiling) {
   std::printf("segmentation on 3 per class: %s\n", to_json(r).dump().c_str());
   EXPECT_EQ(r.count, 57);
   EXPECT_EQ(r.failed, 0);
-  EXPECT_LE(r.rand_index_error, 0.135);        // measured 0.118-0.120 (3 per class)
-  EXPECT_LE(r.rand_index_error_labels, 0.11);  // measured 0.092-0.093
+  // Measured 0.114 and 0.086 (3 per class); 0.118-0.120 and 0.092-0.093 before the face
+  // transfer's boundary term went from 1 to 40.
+  EXPECT_LE(r.rand_index_error, 0.125);
+  EXPECT_LE(r.rand_index_error_labels, 0.10);
   EXPECT_GT(r.rand_index_error, 0.0);
   EXPECT_EQ(r.per_class.size(), 19u);
   for (const auto& [cls, v] : r.per_class.items()) {
