@@ -10,15 +10,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <random>
 
 #include "descriptors/local_signature.h"
-#include "descriptors/shape_diameter.h"
 #include "eval/correspondence_eval.h"
 #include "bench_util.h"
-#include "geometry/normalize.h"
-#include "io/load_mesh.h"
-#include "sampling/sample_surface.h"
 #include "search/correspondence.h"
 
 namespace fs = std::filesystem;
@@ -30,37 +25,9 @@ fs::path g_exe_dir;
 
 std::optional<fs::path> lpsb_dir() { return inspire::bench::lpsb_dir(g_exe_dir); }
 
-// A synthetic stand-in: a lumpy closed blob with an SDF that varies over it.
-SampleSet synthetic_samples(int n, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<float> g(0, 1);
-  SampleSet s;
-  s.P.resize(n, 3);
-  s.N.resize(n, 3);
-  s.face.assign(static_cast<size_t>(n), 0);
-  s.sdf.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    Vec3 d(g(rng), g(rng), g(rng));
-    d.normalize();
-    const float r = 0.3f + 0.1f * std::sin(5 * d.x()) * std::cos(3 * d.y());
-    s.P.row(i) = (Vec3(0.5f, 0.5f, 0.5f) + r * d).transpose();
-    s.N.row(i) = (i % 3 == 0 ? -d : d).transpose();  // a third of the faces flipped
-    s.sdf[static_cast<size_t>(i)] = 0.2f + 0.1f * d.z();
-  }
-  return s;
-}
-
-SampleSet real_samples(const fs::path& file, int n) {
-  Mesh mesh = load_mesh(file).mesh;
-  normalize_to_unit_cube(mesh);
-  SampleSurfaceOptions so;
-  so.count = n;
-  SampleSet s = sample_surface(mesh, so);
-  ShapeDiameterOptions sdo;
-  sdo.parallel = false;
-  compute_shape_diameter(mesh, s, sdo);
-  return s;
-}
+// A synthetic stand-in: a lumpy closed blob with an SDF that varies over it, a third of its
+// normals flipped.
+SampleSet synthetic_samples(int n, std::uint64_t seed) { return bench::blob_samples(n, seed, 0.3f, 0.1f, 3); }
 
 struct Fixture {
   SampleSet query_samples, model_samples;
@@ -74,8 +41,8 @@ const Fixture& fixture() {
     Fixture x;
     const auto dir = lpsb_dir();
     if (dir && fs::exists(*dir / "Airplane" / "61.off") && fs::exists(*dir / "Airplane" / "62.off")) {
-      x.query_samples = real_samples(*dir / "Airplane" / "61.off", 3000);
-      x.model_samples = real_samples(*dir / "Airplane" / "62.off", 3000);
+      x.query_samples = bench::file_samples(*dir / "Airplane" / "61.off", 3000);
+      x.model_samples = bench::file_samples(*dir / "Airplane" / "62.off", 3000);
       x.real = true;
     } else {
       x.query_samples = synthetic_samples(3000, 1);

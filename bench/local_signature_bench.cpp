@@ -7,16 +7,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "descriptors/local_signature.h"
-#include "descriptors/shape_diameter.h"
 #include "bench_util.h"
-#include "geometry/normalize.h"
-#include "io/load_mesh.h"
-#include "sampling/sample_surface.h"
 
 namespace fs = std::filesystem;
 using namespace inspire;
@@ -31,33 +26,8 @@ std::optional<fs::path> lpsb_dir() { return inspire::bench::lpsb_dir(g_exe_dir);
 const std::vector<std::pair<std::string, std::string>> kModels = {
     {"Airplane", "61.off"}, {"Chair", "101.off"}, {"Human", "1.off"}, {"Mech", "321.off"}, {"Vase", "361.off"}};
 
-SampleSet prepare(const fs::path& file) {
-  Mesh mesh = load_mesh(file).mesh;
-  normalize_to_unit_cube(mesh);
-  SampleSet s = sample_surface(mesh, {});
-  ShapeDiameterOptions sdo;
-  sdo.parallel = false;
-  compute_shape_diameter(mesh, s, sdo);
-  return s;
-}
-
-SampleSet synthetic(int n) {
-  std::mt19937_64 rng(1);
-  std::normal_distribution<float> g(0, 1);
-  SampleSet s;
-  s.P.resize(n, 3);
-  s.N.resize(n, 3);
-  s.face.assign(static_cast<size_t>(n), 0);
-  s.sdf.resize(static_cast<size_t>(n));
-  for (int i = 0; i < n; ++i) {
-    Vec3 d(g(rng), g(rng), g(rng));
-    d.normalize();
-    s.P.row(i) = (Vec3(0.5f, 0.5f, 0.5f) + 0.35f * d).transpose();
-    s.N.row(i) = d.transpose();
-    s.sdf[static_cast<size_t>(i)] = 0.2f + 0.1f * d.z();
-  }
-  return s;
-}
+// A sphere of radius 0.35, normals all outward.
+SampleSet synthetic(int n) { return bench::blob_samples(n, 1, 0.35f, 0.0f, 0); }
 
 void BM_LocalSignaturesPerModel(benchmark::State& st, SampleSet samples) {
   LocalSignatureOptions lo;
@@ -76,7 +46,7 @@ int main(int argc, char** argv) {
     for (const auto& [cls, id] : kModels) {
       const fs::path f = *dir / cls / id;
       if (!fs::exists(f)) continue;
-      benchmark::RegisterBenchmark(("BM_LocalSignatures/" + cls + "/" + id).c_str(), BM_LocalSignaturesPerModel, prepare(f))
+      benchmark::RegisterBenchmark(("BM_LocalSignatures/" + cls + "/" + id).c_str(), BM_LocalSignaturesPerModel, bench::file_samples(f))
           ->Unit(benchmark::kMillisecond);
       ++registered;
     }
