@@ -53,6 +53,56 @@ float rank_score_of(const Suggestion& sg, int position, const SuggestOptions& o,
   return r;
 }
 
+// Mean correspondence score of every segment of `m`, given its samples' best matches `cr`
+// against a target of `nq` samples, with the claim and coverage adjustments
+// (SuggestOptions::claim_power, coverage_power); -1 for a segment too small to judge (fewer
+// than 2 samples, or a share of the model below min_segment_share).
+std::vector<float> segment_means(const CorrespondenceResult& cr, int nq, const SuggestionModel& m, const SuggestOptions& o) {
+  const auto segs = static_cast<std::size_t>(m.num_segments);
+  std::vector<double> sum(segs, 0.0);
+  std::vector<int> cnt(segs, 0);
+  // Which segment owns each target sample: the one of the model sample matching it best.
+  std::vector<float> owner_score;
+  std::vector<int> owner_segment;
+  if (o.claim_power > 0 || o.coverage_power > 0) {
+    owner_score.assign(static_cast<std::size_t>(nq), 0.0f);
+    owner_segment.assign(static_cast<std::size_t>(nq), -1);
+    for (int i = 0; i < m.samples.size(); ++i) {
+      const int q = cr.best_match[static_cast<std::size_t>(i)];
+      const float sc = cr.score[static_cast<std::size_t>(i)];
+      if (q >= 0 && sc > owner_score[static_cast<std::size_t>(q)]) {
+        owner_score[static_cast<std::size_t>(q)] = sc;
+        owner_segment[static_cast<std::size_t>(q)] = m.sample_segment[static_cast<std::size_t>(i)];
+      }
+    }
+  }
+  std::vector<int> owned(segs, 0);  // target samples each segment owns
+  for (int s : owner_segment)
+    if (s >= 0 && s < m.num_segments) ++owned[static_cast<std::size_t>(s)];
+  for (int i = 0; i < m.samples.size(); ++i) {
+    const int s = m.sample_segment[static_cast<std::size_t>(i)];
+    if (s < 0 || s >= m.num_segments) continue;
+    float sc = cr.score[static_cast<std::size_t>(i)];
+    const int q = cr.best_match[static_cast<std::size_t>(i)];
+    if (o.claim_power > 0 && q >= 0 && owner_segment[static_cast<std::size_t>(q)] != s && owner_score[static_cast<std::size_t>(q)] > 0)
+      sc *= std::pow(sc / owner_score[static_cast<std::size_t>(q)], o.claim_power);
+    sum[static_cast<std::size_t>(s)] += sc;
+    cnt[static_cast<std::size_t>(s)]++;
+  }
+  std::vector<float> means(segs, -1.0f);
+  for (std::size_t s = 0; s < segs; ++s) {
+    const float share = m.segment_share[s];
+    if (cnt[s] < 2 || share < o.min_segment_share) continue;
+    float mean = static_cast<float>(sum[s] / cnt[s]);
+    if (o.coverage_power > 0 && nq > 0) {
+      const float ratio = static_cast<float>(owned[s]) / (share * static_cast<float>(nq));
+      mean *= std::pow(std::min(1.0f, ratio), o.coverage_power);
+    }
+    means[s] = mean;
+  }
+  return means;
+}
+
 }  // namespace
 
 Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
@@ -175,6 +225,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   struct ModelWork {
     float top = 0;
     std::vector<Candidate> cands;  // eligible segments below the threshold, most novel first
+    std::vector<std::pair<int, float>> scored;  // every eligible segment (SuggestModelReport::segment_scores)
     double ms = 0;
     int unusable = 0;  // 1: no segments, 2: local signatures missing or of other settings
   };
@@ -189,54 +240,21 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       w.unusable = 2;
     } else {
       const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
-      std::vector<double> sum(static_cast<std::size_t>(m.num_segments), 0.0);
-      std::vector<int> cnt(static_cast<std::size_t>(m.num_segments), 0);
-      // Which segment owns each query sample: the one of the model sample matching it best.
-      std::vector<float> owner_score;
-      std::vector<int> owner_segment;
-      if (o.claim_power > 0 || o.coverage_power > 0) {
-        owner_score.assign(static_cast<std::size_t>(query.local.size()), 0.0f);
-        owner_segment.assign(static_cast<std::size_t>(query.local.size()), -1);
-        for (int i = 0; i < m.samples.size(); ++i) {
-          const int q = cr.best_match[static_cast<std::size_t>(i)];
-          const float sc = cr.score[static_cast<std::size_t>(i)];
-          if (q >= 0 && sc > owner_score[static_cast<std::size_t>(q)]) {
-            owner_score[static_cast<std::size_t>(q)] = sc;
-            owner_segment[static_cast<std::size_t>(q)] = m.sample_segment[static_cast<std::size_t>(i)];
-          }
-        }
-      }
-      std::vector<int> owned(static_cast<std::size_t>(m.num_segments), 0);  // query samples each segment owns
-      for (int s : owner_segment)
-        if (s >= 0 && s < m.num_segments) ++owned[static_cast<std::size_t>(s)];
-      for (int i = 0; i < m.samples.size(); ++i) {
-        const int s = m.sample_segment[static_cast<std::size_t>(i)];
-        if (s < 0 || s >= m.num_segments) continue;
-        float sc = cr.score[static_cast<std::size_t>(i)];
-        const int q = cr.best_match[static_cast<std::size_t>(i)];
-        if (o.claim_power > 0 && q >= 0 && owner_segment[static_cast<std::size_t>(q)] != s && owner_score[static_cast<std::size_t>(q)] > 0)
-          sc *= std::pow(sc / owner_score[static_cast<std::size_t>(q)], o.claim_power);
-        sum[static_cast<std::size_t>(s)] += sc;
-        cnt[static_cast<std::size_t>(s)]++;
-      }
+      const std::vector<float> means = segment_means(cr, query.local.size(), m, o);
       // Eligible segments and their mean scores; the best-matched one stands for "what the
       // query has" (see SuggestOptions::relative_threshold).
       std::vector<std::pair<float, int>> cands;
       for (int s = 0; s < m.num_segments; ++s) {
-        const float share = m.segment_share[static_cast<std::size_t>(s)];
-        if (cnt[static_cast<std::size_t>(s)] < 2 || share < o.min_segment_share) continue;
-        float mean = static_cast<float>(sum[static_cast<std::size_t>(s)] / cnt[static_cast<std::size_t>(s)]);
-        if (o.coverage_power > 0 && query.local.size() > 0) {
-          const float ratio = static_cast<float>(owned[static_cast<std::size_t>(s)]) / (share * static_cast<float>(query.local.size()));
-          mean *= std::pow(std::min(1.0f, ratio), o.coverage_power);
-        }
+        const float mean = means[static_cast<std::size_t>(s)];
+        if (mean < 0) continue;
         w.top = std::max(w.top, mean);
-        if (share <= o.max_segment_share) cands.push_back({mean, s});
+        if (m.segment_share[static_cast<std::size_t>(s)] <= o.max_segment_share) cands.push_back({mean, s});
       }
+      std::sort(cands.begin(), cands.end());
+      for (const auto& [mean, s] : cands) w.scored.emplace_back(s, mean);
       cands.erase(std::remove_if(cands.begin(), cands.end(),
                                  [&](const auto& c) { return !(c.first < o.relative_threshold * w.top); }),
                   cands.end());
-      std::sort(cands.begin(), cands.end());
       // Signatures for the candidates that can make the page (a few spare for duplicates).
       const std::size_t keep = std::min(cands.size(), static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4);
       for (std::size_t k = 0; k < keep; ++k) {
@@ -292,6 +310,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       }
       report.suggestions = static_cast<int>(fresh.size());
       report.ms = w.ms;
+      report.segment_scores = std::move(w.scored);
+      report.top = w.top;
       if (stream) stream(report, fresh);
       if (!fresh.empty()) ++giving;
       result.models.push_back(report);

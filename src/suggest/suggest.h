@@ -102,6 +102,10 @@ struct SuggestModelReport {
   int model_rank = 0;              // position in the diversified retrieval list (1-based)
   int suggestions = 0;             // how many it gave (0 = rejected)
   double ms = 0;                   // time spent on it
+  // Every segment of eligible size with its (adjusted) mean score, most novel first, and
+  // `top`, the best-matched segment's score: why the model gave what it gave (diagnostics).
+  std::vector<std::pair<int, float>> segment_scores;
+  float top = 0;
 };
 
 struct SuggestResult {

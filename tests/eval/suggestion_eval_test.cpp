@@ -78,6 +78,15 @@ TEST(SuggestionEval, StoredLibraryGivesTheSameFiguresAndMustMatchTheFolder) {
   int missed = 0;
   for (const auto& t : stored.tests) {
     EXPECT_TRUE(t.contains("suggestions") && t.contains("miss")) << t.dump();
+    // Every examined model with its segments' labels and scores relative to its best segment.
+    ASSERT_TRUE(t.contains("models") && t["models"].is_array()) << t.dump();
+    EXPECT_EQ(t["models"].size(), t["models_examined"].get<std::size_t>());
+    for (const auto& m : t["models"])
+      for (const auto& seg : m["segments"]) {
+        EXPECT_FALSE(seg["label"].get<std::string>().empty());
+        EXPECT_GE(seg["relative"].get<double>(), 0.0);
+        EXPECT_LE(seg["relative"].get<double>(), 1.0);
+      }
     missed += t["hit_rank"].get<int>() == 0 || t["hit_rank"].get<int>() > 12;
   }
   int counted = 0;

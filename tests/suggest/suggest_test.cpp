@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <map>
 
 #include "core/error.h"
@@ -123,6 +124,42 @@ TEST(Suggest, ShapeMissingAPartGetsItBackFromItsSourceModel) {
   for (const Suggestion& s : r.suggestions)
     if (s.model_index == 3 && label_share(labels, s, "leg") > 0.8) found = true;
   EXPECT_TRUE(found) << r.suggestions.size() << " suggestions; reason: " << r.reason;
+}
+
+TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
+  // The diagnostics of each examined model: its eligible segments in score order, every one of
+  // its suggestions among them with the same score, and `top` the best score of the model.
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
+  SuggestOptions o;
+  o.lambda = 1.0f;
+  o.models = 3;
+  const SuggestResult r = suggest_for(q, o);
+  ASSERT_FALSE(r.models.empty());
+  int with_scores = 0;
+  for (const SuggestModelReport& mr : r.models) {
+    const SuggestionModel& m = b.library->model(mr.model_index);
+    with_scores += !mr.segment_scores.empty();
+    for (std::size_t k = 0; k < mr.segment_scores.size(); ++k) {
+      const auto [seg, score] = mr.segment_scores[k];
+      ASSERT_GE(seg, 0);
+      ASSERT_LT(seg, m.num_segments);
+      EXPECT_GE(score, 0.0f);
+      EXPECT_LE(score, mr.top);
+      EXPECT_LE(m.segment_share[static_cast<std::size_t>(seg)], o.max_segment_share);
+      if (k > 0) {
+        EXPECT_LE(mr.segment_scores[k - 1].second, score);
+      }
+    }
+    for (const Suggestion& s : r.suggestions) {
+      if (s.model_index != mr.model_index) continue;
+      const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const auto& p) { return p.first == s.segment; });
+      ASSERT_NE(it, mr.segment_scores.end()) << s.id;
+      EXPECT_FLOAT_EQ(it->second, s.score);
+      EXPECT_LT(s.score, o.relative_threshold * mr.top);
+    }
+  }
+  EXPECT_GT(with_scores, 0);
 }
 
 TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
