@@ -305,16 +305,16 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
                         {"purity", j.purity}});
       }
       // Every examined model: its eligible segments in score order (most novel first), each with
-      // its majority label and its score relative to the model's best-matched segment.
+      // its majority label, score and mean relative to the model's best-matched segment.
       nlohmann::json examined = nlohmann::json::array();
       for (const SuggestModelReport& mr : r.models) {
         const Model& p = lib_models[static_cast<std::size_t>(mr.model_index)];
         const auto& maj = majority[static_cast<std::size_t>(mr.model_index)];
         nlohmann::json segs = nlohmann::json::array();
-        for (const auto& [seg, mean] : mr.segment_scores)
-          segs.push_back({{"segment", seg}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(seg)])]},
-                          {"relative", mr.top > 0 ? mean / mr.top : 0.0f},
-                          {"share", library.model(mr.model_index).segment_share[static_cast<std::size_t>(seg)]}});
+        for (const SegmentScore& sc : mr.segment_scores)
+          segs.push_back({{"segment", sc.segment}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
+                          {"score", sc.score}, {"relative", sc.relative},
+                          {"share", library.model(mr.model_index).segment_share[static_cast<std::size_t>(sc.segment)]}});
         examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"segments", segs}});
       }
       res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},

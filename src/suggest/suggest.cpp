@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <functional>
 #include <numeric>
 #include <optional>
@@ -13,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
+#include "descriptors/d3.h"
 
 namespace inspire {
 
@@ -126,6 +126,44 @@ Signature segment_signature(const SampleSet& samples, const std::vector<int>& sa
   return d3_signature(sub, o);
 }
 
+Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment, int skip_segment) {
+  if (static_cast<int>(samples.sdf.size()) != samples.size() || stride < 1) return {};
+  std::vector<int> idx;
+  for (int i = 0; i < samples.size(); i += stride)
+    if (!sample_segment || (*sample_segment)[static_cast<std::size_t>(i)] != skip_segment) idx.push_back(i);
+  if (idx.size() < 8) return {};
+  SampleSet sub;
+  sub.P.resize(static_cast<Eigen::Index>(idx.size()), 3);
+  sub.N.resize(static_cast<Eigen::Index>(idx.size()), 3);
+  sub.sdf.resize(idx.size());
+  sub.face.assign(idx.size(), 0);
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    sub.P.row(static_cast<Eigen::Index>(k)) = samples.P.row(idx[k]);
+    sub.N.row(static_cast<Eigen::Index>(k)) = samples.N.row(idx[k]);
+    sub.sdf[k] = samples.sdf[static_cast<std::size_t>(idx[k])];
+  }
+  D3Options o;
+  o.parallel = false;
+  return d3_signature(sub, o);
+}
+
+std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options,
+                                 const Signature& query_d3) {
+  std::vector<float> gain(static_cast<std::size_t>(std::max(0, model.num_segments)), 0.0f);
+  const Signature q = query_d3.empty() ? removal_d3(query, options.removal_stride) : query_d3;
+  if (q.empty() || static_cast<int>(model.sample_segment.size()) != model.samples.size()) return gain;
+  const Signature whole = removal_d3(model.samples, options.removal_stride);
+  if (whole.empty() || !q.compatible(whole)) return gain;
+  const float base = signature_similarity(q, whole);
+  for (int s = 0; s < model.num_segments; ++s) {
+    const float share = model.segment_share[static_cast<std::size_t>(s)];
+    if (share < options.min_segment_share || share > options.max_segment_share) continue;
+    const Signature without = removal_d3(model.samples, options.removal_stride, &model.sample_segment, s);
+    if (!without.empty()) gain[static_cast<std::size_t>(s)] = signature_similarity(q, without) - base;
+  }
+  return gain;
+}
+
 SuggestQuery prepare_query(ShapeAnalysis analysis, const SuggestOptions& options) {
   SuggestQuery q;
   q.local = compute_local_signatures(analysis.samples, options.local).signatures;
@@ -217,15 +255,17 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   std::optional<CorrespondenceIndex> built;
   arena.execute([&] { built.emplace(query.local, co); });
   const CorrespondenceIndex& correspondence = *built;
+  const Signature query_d3 = o.removal_weight > 0 ? removal_d3(query.analysis.samples, o.removal_stride) : Signature();
   struct Candidate {
-    float mean = 0;
+    float score = 0;     // SegmentScore::score
+    float relative = 0;  // SegmentScore::relative
     int segment = 0;
     Signature signature;
   };
   struct ModelWork {
     float top = 0;
     std::vector<Candidate> cands;  // eligible segments below the threshold, most novel first
-    std::vector<std::pair<int, float>> scored;  // every eligible segment (SuggestModelReport::segment_scores)
+    std::vector<SegmentScore> scored;  // every eligible segment (SuggestModelReport::segment_scores)
     double ms = 0;
     int unusable = 0;  // 1: no segments, 2: local signatures missing or of other settings
   };
@@ -241,24 +281,27 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     } else {
       const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
       const std::vector<float> means = segment_means(cr, query.local.size(), m, o);
-      // Eligible segments and their mean scores; the best-matched one stands for "what the
-      // query has" (see SuggestOptions::relative_threshold).
-      std::vector<std::pair<float, int>> cands;
+      const std::vector<float> gain = o.removal_weight > 0 && !query_d3.empty()
+                                          ? removal_gains(query.analysis.samples, m, o, query_d3)
+                                          : std::vector<float>(means.size(), 0.0f);
+      // Eligible segments: the best-matched one stands for "what the query has" (see
+      // SuggestOptions::relative_threshold); the threshold is on the means, the order among
+      // those below it by the means with the removal factor.
+      for (float mean : means) w.top = std::max(w.top, mean);
+      std::vector<SegmentScore> cands;
       for (int s = 0; s < m.num_segments; ++s) {
         const float mean = means[static_cast<std::size_t>(s)];
-        if (mean < 0) continue;
-        w.top = std::max(w.top, mean);
-        if (m.segment_share[static_cast<std::size_t>(s)] <= o.max_segment_share) cands.push_back({mean, s});
+        if (mean < 0 || m.segment_share[static_cast<std::size_t>(s)] > o.max_segment_share) continue;
+        cands.push_back({s, mean * std::exp(-o.removal_weight * gain[static_cast<std::size_t>(s)]), mean / w.top});
       }
-      std::sort(cands.begin(), cands.end());
-      for (const auto& [mean, s] : cands) w.scored.emplace_back(s, mean);
-      cands.erase(std::remove_if(cands.begin(), cands.end(),
-                                 [&](const auto& c) { return !(c.first < o.relative_threshold * w.top); }),
+      std::sort(cands.begin(), cands.end(), [](const SegmentScore& a, const SegmentScore& b) { return a.score < b.score; });
+      w.scored = cands;
+      cands.erase(std::remove_if(cands.begin(), cands.end(), [&](const SegmentScore& c) { return !(c.relative < o.relative_threshold); }),
                   cands.end());
       // Signatures for the candidates that can make the page (a few spare for duplicates).
       const std::size_t keep = std::min(cands.size(), static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4);
       for (std::size_t k = 0; k < keep; ++k) {
-        Candidate c{cands[k].first, cands[k].second, segment_signature(m.samples, m.sample_segment, cands[k].second)};
+        Candidate c{cands[k].score, cands[k].relative, cands[k].segment, segment_signature(m.samples, m.sample_segment, cands[k].segment)};
         if (!c.signature.empty()) w.cands.push_back(std::move(c));
       }
     }
@@ -298,8 +341,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         sg.model_id = index.models()[static_cast<std::size_t>(mi)].id;
         sg.segment = c.segment;
         sg.id = std::to_string(sg.model_id) + "." + std::to_string(c.segment);
-        sg.score = c.mean;
-        sg.novelty = std::clamp(1.0f - c.mean / w.top, 0.0f, 1.0f);
+        sg.score = c.score;
+        sg.novelty = std::clamp(1.0f - c.relative, 0.0f, 1.0f);
         sg.retrieval_similarity = sim[static_cast<std::size_t>(mi)];
         sg.model_rank = report.model_rank;
         sg.share = m.segment_share[static_cast<std::size_t>(c.segment)];

@@ -51,6 +51,20 @@ struct SuggestOptions {
   // with 0; 0.61 / 0.77 / 0.700 with 0.5; 0.65 / 0.77 / 0.689 with 1; 0.64 / 0.78 / 0.682
   // with 1.5; 0.61 / 0.74 / 0.670 with 3.
   float coverage_power = 1.0f;
+  // Removal cue (not in the paper): the query is "a model minus a part", so a segment whose
+  // removal makes its model more like the query is likely the part the query lacks. Among a
+  // model's segments below the relative threshold (which stays on the plain means), the order
+  // is by mean * exp(-removal_weight * gain), gain = D3 similarity of the query to the model
+  // without that segment minus its similarity to the whole model (removal_gains). 0: off.
+  // Measured on LPSB part completion (304 models, defaults otherwise), hit@4 / hit@12 /
+  // novelty@12: 300 tests 0.690 / 0.823 / 0.679 off, 0.703 / 0.830 / 0.694 with 30; the first
+  // 100 of them 0.65 / 0.78 / 0.688 off, 0.63 / 0.76 / 0.700 with 30. Costs about 0.08 s per
+  // query (0.49 -> 0.57 s median, 2 cores). Applying the factor before the threshold as well
+  // measured the same (0.703 / 0.837 / 0.693 on the 300) but gave an identical shape
+  // suggestions from itself (removing any of its parts lowers the similarity, and the spread of
+  // the factors pushed some segments below the threshold).
+  float removal_weight = 30.0f;
+  int removal_stride = 6;           // removal D3s use every removal_stride-th sample (500 of 3000; < 1: off)
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
@@ -80,14 +94,21 @@ struct SuggestOptions {
   LocalSignatureOptions local;      // must match the library's local signatures
 };
 
+// How one segment of a retrieved model scored against the query.
+struct SegmentScore {
+  int segment = 0;
+  float score = 0;     // its mean correspondence times the removal factor: orders a model's suggestions (low first)
+  float relative = 0;  // its mean over the model's best-matched segment's mean: below relative_threshold suggests it
+};
+
 // One suggestion: a segment of a library model.
 struct Suggestion {
   std::string id;             // "<model id>.<segment>": stable for a given library
   int model_index = 0;        // position in the library index
   std::int64_t model_id = 0;  // library model id
   int segment = 0;            // segment number in that model
-  float score = 0;            // mean correspondence of the segment's samples (low = novel)
-  float novelty = 0;          // 1 - score / best-matched segment's score of its model, in [0, 1]
+  float score = 0;            // SegmentScore::score (low = novel)
+  float novelty = 0;          // 1 - SegmentScore::relative, in [0, 1]
   float retrieval_similarity = 0;  // D3 similarity of its model to the query
   float rank_score = 0;       // what the page is sorted by (higher first)
   int rank = 0;               // 1-based position on the page
@@ -102,9 +123,9 @@ struct SuggestModelReport {
   int model_rank = 0;              // position in the diversified retrieval list (1-based)
   int suggestions = 0;             // how many it gave (0 = rejected)
   double ms = 0;                   // time spent on it
-  // Every segment of eligible size with its (adjusted) mean score, most novel first, and
-  // `top`, the best-matched segment's score: why the model gave what it gave (diagnostics).
-  std::vector<std::pair<int, float>> segment_scores;
+  // Every segment of eligible size in the order of its score (most novel first), and `top`,
+  // the best-matched segment's mean: why the model gave what it gave (diagnostics).
+  std::vector<SegmentScore> segment_scores;
   float top = 0;
 };
 
@@ -133,6 +154,20 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
 // Parses "<model id>.<segment>"; throws InputError for a malformed id or one this library
 // does not have.
 std::pair<int, int> parse_suggestion_id(const std::string& id, const SuggestionLibrary& library);
+
+// Removal gains (SuggestOptions::removal_weight): for every segment of `model`, the D3
+// similarity of `query` to the model's samples without that segment minus the similarity of
+// `query` to all of them. Both shapes' D3 (default D3Options) are computed on every
+// options.removal_stride-th sample, with the SDF values as sampled on the whole shapes.
+// Segments outside [min_segment_share, max_segment_share] and shapes without SDF values get 0.
+// `query_d3`, when not empty, is the query's D3 on those samples (removal_d3 of the query),
+// computed once per query.
+std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options = {},
+                                 const Signature& query_d3 = {});
+// The D3 that removal_gains compares: of every stride-th sample of `samples`, leaving out those
+// of `skip_segment` in `sample_segment` (nullptr: none). Empty for fewer than 8 samples or no SDF.
+Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment = nullptr,
+                     int skip_segment = -1);
 
 // D3 signature of the samples of one segment (distances normalized by the segment's own
 // extent), used to compare suggestions with each other.

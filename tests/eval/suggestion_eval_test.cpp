@@ -71,9 +71,13 @@ TEST(SuggestionEval, StoredLibraryGivesTheSameFiguresAndMustMatchTheFolder) {
   const SuggestionEvalResult stored = evaluate_suggestions(dir / "data", o);
   EXPECT_EQ(stored.count, analyzed.count);
   EXPECT_GT(stored.count, 0);
-  EXPECT_DOUBLE_EQ(stored.hit_at_12, analyzed.hit_at_12);
-  EXPECT_DOUBLE_EQ(stored.hit_at_4, analyzed.hit_at_4);
-  EXPECT_DOUBLE_EQ(stored.novelty_at_12, analyzed.novelty_at_12);
+  // The store keeps local signatures 8-bit companded (descriptors/local_signature.h), so the
+  // correspondence scores differ slightly from those of the analysis in memory, and a close
+  // call between two segments can go the other way: the figures agree to within one test's
+  // hit and a few of the 12 * count suggestions.
+  EXPECT_NEAR(stored.hit_at_12, analyzed.hit_at_12, 1.01 / stored.count);
+  EXPECT_NEAR(stored.hit_at_4, analyzed.hit_at_4, 1.01 / stored.count);
+  EXPECT_NEAR(stored.novelty_at_12, analyzed.novelty_at_12, 3.01 / (12.0 * stored.count));
   ASSERT_EQ(stored.tests.size(), static_cast<std::size_t>(stored.count));
   int missed = 0;
   for (const auto& t : stored.tests) {

@@ -128,7 +128,7 @@ TEST(Suggest, ShapeMissingAPartGetsItBackFromItsSourceModel) {
 
 TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
   // The diagnostics of each examined model: its eligible segments in score order, every one of
-  // its suggestions among them with the same score, and `top` the best score of the model.
+  // its suggestions among them with the same score, below the relative threshold.
   const Built& b = library();
   const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
   SuggestOptions o;
@@ -141,25 +141,68 @@ TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
     const SuggestionModel& m = b.library->model(mr.model_index);
     with_scores += !mr.segment_scores.empty();
     for (std::size_t k = 0; k < mr.segment_scores.size(); ++k) {
-      const auto [seg, score] = mr.segment_scores[k];
-      ASSERT_GE(seg, 0);
-      ASSERT_LT(seg, m.num_segments);
-      EXPECT_GE(score, 0.0f);
-      EXPECT_LE(score, mr.top);
-      EXPECT_LE(m.segment_share[static_cast<std::size_t>(seg)], o.max_segment_share);
+      const SegmentScore& sc = mr.segment_scores[k];
+      ASSERT_GE(sc.segment, 0);
+      ASSERT_LT(sc.segment, m.num_segments);
+      EXPECT_GE(sc.score, 0.0f);
+      EXPECT_GE(sc.relative, 0.0f);
+      EXPECT_LE(sc.relative, 1.0f);
+      EXPECT_GT(mr.top, 0.0f);
+      EXPECT_LE(m.segment_share[static_cast<std::size_t>(sc.segment)], o.max_segment_share);
       if (k > 0) {
-        EXPECT_LE(mr.segment_scores[k - 1].second, score);
+        EXPECT_LE(mr.segment_scores[k - 1].score, sc.score);
       }
     }
     for (const Suggestion& s : r.suggestions) {
       if (s.model_index != mr.model_index) continue;
-      const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const auto& p) { return p.first == s.segment; });
+      const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const SegmentScore& p) { return p.segment == s.segment; });
       ASSERT_NE(it, mr.segment_scores.end()) << s.id;
-      EXPECT_FLOAT_EQ(it->second, s.score);
-      EXPECT_LT(s.score, o.relative_threshold * mr.top);
+      EXPECT_FLOAT_EQ(it->score, s.score);
+      EXPECT_LT(it->relative, o.relative_threshold);
+      EXPECT_FLOAT_EQ(s.novelty, 1.0f - it->relative);
     }
   }
   EXPECT_GT(with_scores, 0);
+}
+
+TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
+  // A query that is exactly a library model's samples without one segment: removing that
+  // segment from the model makes the two identical (gain 1 - base similarity, the largest
+  // possible); removing any other segment cannot do as well.
+  const Built& b = library();
+  const SuggestionModel& m = b.library->model(3);
+  SuggestOptions o;
+  o.removal_stride = 1;  // the same samples on both sides
+  int lacking = -1;
+  for (int s = 0; s < m.num_segments && lacking < 0; ++s)
+    if (m.segment_share[static_cast<std::size_t>(s)] > 0.05f && m.segment_share[static_cast<std::size_t>(s)] < 0.3f) lacking = s;
+  ASSERT_GE(lacking, 0);
+  SampleSet q;
+  std::vector<int> keep;
+  for (int i = 0; i < m.samples.size(); ++i)
+    if (m.sample_segment[static_cast<std::size_t>(i)] != lacking) keep.push_back(i);
+  q.P.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  q.N.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (std::size_t k = 0; k < keep.size(); ++k) {
+    q.P.row(static_cast<Eigen::Index>(k)) = m.samples.P.row(keep[k]);
+    q.N.row(static_cast<Eigen::Index>(k)) = m.samples.N.row(keep[k]);
+    q.sdf.push_back(m.samples.sdf[static_cast<std::size_t>(keep[k])]);
+    q.face.push_back(m.samples.face[static_cast<std::size_t>(keep[k])]);
+  }
+  const std::vector<float> gain = removal_gains(q, m, o);
+  ASSERT_EQ(gain.size(), static_cast<std::size_t>(m.num_segments));
+  const float base = signature_similarity(removal_d3(q, 1), removal_d3(m.samples, 1));
+  EXPECT_LT(base, 0.999f);
+  EXPECT_NEAR(gain[static_cast<std::size_t>(lacking)], 1.0f - base, 1e-3f);
+  for (int s = 0; s < m.num_segments; ++s)
+    if (s != lacking) {
+      EXPECT_LT(gain[static_cast<std::size_t>(s)], gain[static_cast<std::size_t>(lacking)]) << "segment " << s;
+    }
+  // Off (stride < 1), or a query without SDF values: no gains.
+  o.removal_stride = 0;
+  for (float g : removal_gains(q, m, o)) EXPECT_EQ(g, 0.0f);
+  q.sdf.clear();
+  for (float g : removal_gains(q, m)) EXPECT_EQ(g, 0.0f);
 }
 
 TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
