@@ -105,12 +105,11 @@ std::vector<float> segment_means(const CorrespondenceResult& cr, int nq, const S
 
 }  // namespace
 
-Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
+namespace {
+
+// The samples idx of `samples` (positions and SDF; normals zero, faces 0: D3 reads neither).
+SampleSet sample_subset(const SampleSet& samples, const std::vector<int>& idx) {
   SampleSet sub;
-  std::vector<int> idx;
-  for (int i = 0; i < samples.size(); ++i)
-    if (sample_segment[static_cast<std::size_t>(i)] == segment) idx.push_back(i);
-  if (idx.size() < 2) return {};
   sub.P.resize(static_cast<Eigen::Index>(idx.size()), 3);
   sub.sdf.resize(idx.size());
   for (std::size_t k = 0; k < idx.size(); ++k) {
@@ -119,11 +118,21 @@ Signature segment_signature(const SampleSet& samples, const std::vector<int>& sa
   }
   sub.N = MatX3f::Zero(sub.P.rows(), 3);
   sub.face.assign(idx.size(), 0);
+  return sub;
+}
+
+}  // namespace
+
+Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
+  std::vector<int> idx;
+  for (int i = 0; i < samples.size(); ++i)
+    if (sample_segment[static_cast<std::size_t>(i)] == segment) idx.push_back(i);
+  if (idx.size() < 2) return {};
   D3Options o;
   o.bins = 16;  // segments have few samples: a coarser base keeps the histogram populated
   o.distance_normalization = DistanceNormalization::kMaxPairwise;  // shape, not size or place
   o.parallel = false;
-  return d3_signature(sub, o);
+  return d3_signature(sample_subset(samples, idx), o);
 }
 
 Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment, int skip_segment) {
@@ -132,19 +141,9 @@ Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int
   for (int i = 0; i < samples.size(); i += stride)
     if (!sample_segment || (*sample_segment)[static_cast<std::size_t>(i)] != skip_segment) idx.push_back(i);
   if (idx.size() < 8) return {};
-  SampleSet sub;
-  sub.P.resize(static_cast<Eigen::Index>(idx.size()), 3);
-  sub.N.resize(static_cast<Eigen::Index>(idx.size()), 3);
-  sub.sdf.resize(idx.size());
-  sub.face.assign(idx.size(), 0);
-  for (std::size_t k = 0; k < idx.size(); ++k) {
-    sub.P.row(static_cast<Eigen::Index>(k)) = samples.P.row(idx[k]);
-    sub.N.row(static_cast<Eigen::Index>(k)) = samples.N.row(idx[k]);
-    sub.sdf[k] = samples.sdf[static_cast<std::size_t>(idx[k])];
-  }
-  D3Options o;
+  D3Options o;  // the library's default D3 (as analyze_mesh computes it)
   o.parallel = false;
-  return d3_signature(sub, o);
+  return d3_signature(sample_subset(samples, idx), o);
 }
 
 std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options,
