@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <numeric>
 #include <optional>
@@ -146,20 +147,47 @@ Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int
   return d3_signature(sample_subset(samples, idx), o);
 }
 
-std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options,
-                                 const Signature& query_d3) {
-  std::vector<float> gain(static_cast<std::size_t>(std::max(0, model.num_segments)), 0.0f);
-  const Signature q = query_d3.empty() ? removal_d3(query, options.removal_stride) : query_d3;
-  if (q.empty() || static_cast<int>(model.sample_segment.size()) != model.samples.size()) return gain;
-  const Signature whole = removal_d3(model.samples, options.removal_stride);
-  if (whole.empty() || !q.compatible(whole)) return gain;
-  const float base = signature_similarity(q, whole);
+std::vector<Signature> removal_signatures(const SuggestionModel& model, const SuggestOptions& options) {
+  std::vector<Signature> out(static_cast<std::size_t>(std::max(0, model.num_segments)) + 1);
+  if (static_cast<int>(model.sample_segment.size()) != model.samples.size()) return out;
+  out[0] = removal_d3(model.samples, options.removal_stride);
+  if (out[0].empty()) return out;
   for (int s = 0; s < model.num_segments; ++s) {
     const float share = model.segment_share[static_cast<std::size_t>(s)];
-    if (share < options.min_segment_share || share > options.max_segment_share) continue;
-    const Signature without = removal_d3(model.samples, options.removal_stride, &model.sample_segment, s);
-    if (!without.empty()) gain[static_cast<std::size_t>(s)] = signature_similarity(q, without) - base;
+    if (share >= options.min_segment_share && share <= options.max_segment_share)
+      out[static_cast<std::size_t>(s) + 1] = removal_d3(model.samples, options.removal_stride, &model.sample_segment, s);
   }
+  return out;
+}
+
+namespace {
+
+// removal_gains from the query's removal D3 and the model's removal_signatures.
+std::vector<float> gains_from(const Signature& query_d3, const std::vector<Signature>& removal) {
+  std::vector<float> gain(removal.empty() ? 0 : removal.size() - 1, 0.0f);
+  if (query_d3.empty() || removal.empty() || removal[0].empty() || !query_d3.compatible(removal[0])) return gain;
+  const float base = signature_similarity(query_d3, removal[0]);
+  for (std::size_t s = 0; s < gain.size(); ++s)
+    if (!removal[s + 1].empty()) gain[s] = signature_similarity(query_d3, removal[s + 1]) - base;
+  return gain;
+}
+
+// What removal_signatures depend on, for SuggestionLibrary::derived_signatures.
+std::uint64_t removal_key(const SuggestOptions& o) {
+  std::uint32_t lo = 0, hi = 0;
+  std::memcpy(&lo, &o.min_segment_share, sizeof lo);
+  std::memcpy(&hi, &o.max_segment_share, sizeof hi);
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(o.removal_stride)) * 0x9E3779B97F4A7C15ull) ^
+         (static_cast<std::uint64_t>(lo) << 32) ^ hi;
+}
+
+}  // namespace
+
+std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options,
+                                 const Signature& query_d3) {
+  const Signature q = query_d3.empty() ? removal_d3(query, options.removal_stride) : query_d3;
+  std::vector<float> gain = gains_from(q, removal_signatures(model, options));
+  gain.resize(static_cast<std::size_t>(std::max(0, model.num_segments)), 0.0f);
   return gain;
 }
 
@@ -280,9 +308,12 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     } else {
       const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
       const std::vector<float> means = segment_means(cr, query.local.size(), m, o);
-      const std::vector<float> gain = o.removal_weight > 0 && !query_d3.empty()
-                                          ? removal_gains(query.analysis.samples, m, o, query_d3)
-                                          : std::vector<float>(means.size(), 0.0f);
+      std::vector<float> gain(means.size(), 0.0f);
+      if (o.removal_weight > 0 && !query_d3.empty()) {
+        // The model's removal D3s do not depend on the query: made once per library model.
+        gain = gains_from(query_d3, library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(m, o); }));
+        gain.resize(means.size(), 0.0f);
+      }
       // Eligible segments: the best-matched one stands for "what the query has" (see
       // SuggestOptions::relative_threshold); the threshold is on the means, the order among
       // those below it by the means with the removal factor.

@@ -58,8 +58,10 @@ struct SuggestOptions {
   // without that segment minus its similarity to the whole model (removal_gains). 0: off.
   // Measured on LPSB part completion (304 models, defaults otherwise), hit@4 / hit@12 /
   // novelty@12: 300 tests 0.690 / 0.823 / 0.679 off, 0.703 / 0.830 / 0.694 with 30; the first
-  // 100 of them 0.65 / 0.78 / 0.688 off, 0.63 / 0.76 / 0.700 with 30. Costs about 0.08 s per
-  // query (0.49 -> 0.57 s median, 2 cores). Applying the factor before the threshold as well
+  // 100 of them 0.65 / 0.78 / 0.688 off, 0.63 / 0.76 / 0.700 with 30. The model side is made
+  // once per library model and kept (SuggestionLibrary::derived_signatures): the median query
+  // of those 100 takes 0.49 s off, 0.52 s with it (0.57 s when made anew for every query; 2
+  // cores). Applying the factor before the threshold as well
   // measured the same (0.703 / 0.837 / 0.693 on the 300) but gave an identical shape
   // suggestions from itself (removing any of its parts lowers the similarity, and the spread of
   // the factors pushed some segments below the threshold).
@@ -164,6 +166,9 @@ std::pair<int, int> parse_suggestion_id(const std::string& id, const SuggestionL
 // computed once per query.
 std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options = {},
                                  const Signature& query_d3 = {});
+// The model side of removal_gains, which does not depend on the query: element 0 the D3 of
+// the whole model, element 1 + s that without segment s (empty where removal_gains gives 0).
+std::vector<Signature> removal_signatures(const SuggestionModel& model, const SuggestOptions& options = {});
 // The D3 that removal_gains compares: of every stride-th sample of `samples`, leaving out those
 // of `skip_segment` in `sample_segment` (nullptr: none). Empty for fewer than 8 samples or no SDF.
 Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment = nullptr,

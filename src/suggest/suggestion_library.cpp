@@ -16,6 +16,12 @@ struct SuggestionLibrary::Lazy {
   std::vector<LocalSignatures> local;        // per model, filled once under loaded[i]
 };
 
+struct SuggestionLibrary::Derived {
+  std::unique_ptr<std::once_flag[]> once;       // per model
+  std::vector<std::uint64_t> key;               // per model, set once under once[i]
+  std::vector<std::vector<Signature>> values;   // per model, set once under once[i]
+};
+
 void finish_segment_stats(SuggestionModel& m) {
   int n = 0;
   for (int s : m.sample_segment) n = std::max(n, s + 1);
@@ -32,6 +38,19 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     : index_(std::move(index)), models_(std::move(models)) {
   if (static_cast<int>(models_.size()) != index_.size())
     throw std::invalid_argument("SuggestionLibrary: one model per index entry");
+  const auto n = models_.size();
+  derived_ = std::make_unique<Derived>(Derived{std::make_unique<std::once_flag[]>(n), std::vector<std::uint64_t>(n, 0),
+                                               std::vector<std::vector<Signature>>(n)});
+}
+
+std::vector<Signature> SuggestionLibrary::derived_signatures(int i, std::uint64_t key,
+                                                             const std::function<std::vector<Signature>()>& make) const {
+  const auto k = static_cast<std::size_t>(i);
+  std::call_once(derived_->once[k], [&] {
+    derived_->values[k] = make();
+    derived_->key[k] = key;
+  });
+  return derived_->key[k] == key ? derived_->values[k] : make();
 }
 
 SuggestionLibrary::SuggestionLibrary(SuggestionLibrary&&) noexcept = default;

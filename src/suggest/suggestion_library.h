@@ -3,11 +3,14 @@
 // times.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
 
+#include "descriptors/histogram_pyramid.h"
 #include "descriptors/local_signature.h"
 #include "library/library_index.h"
 #include "library/store.h"
@@ -34,8 +37,8 @@ struct SuggestionLibraryOptions {
 
 // Owns all models' data (and, when lazy, its own read-only handle on the library file, which
 // must stay in place while the library is used). Immutable after construction except for the
-// lazily loaded local signatures, which are loaded once under std::call_once: every const
-// method is safe from several threads at once.
+// lazily loaded local signatures and the derived signatures, each made once under
+// std::call_once: every const method is safe from several threads at once.
 class SuggestionLibrary {
  public:
   // Loads every model that has samples, local signatures and segments (models indexed before
@@ -55,6 +58,11 @@ class SuggestionLibrary {
   const LocalSignatures& local(int i) const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
+  // Query-independent signatures derived from model i (the removal cue's D3s, suggest/
+  // suggest.h), made by `make` on first use and kept for the library's lifetime; `key` names
+  // the settings they were made with. The first key asked for model i is cached; a call with
+  // another key gets a fresh result of `make`, not kept. Safe from several threads at once.
+  std::vector<Signature> derived_signatures(int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const;
 
  private:
   SuggestionLibrary() = default;
@@ -63,6 +71,8 @@ class SuggestionLibrary {
   int skipped_ = 0;
   struct Lazy;                  // the store handle and per-model once flags
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
+  struct Derived;                  // derived_signatures' per-model once flags and results
+  std::unique_ptr<Derived> derived_;
 };
 
 // Fills num_segments and segment_share from sample_segment.

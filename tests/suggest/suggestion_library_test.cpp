@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <thread>
 #include <unistd.h>
@@ -111,4 +112,42 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     if (i != at) {
       EXPECT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
     }
+}
+
+TEST(SuggestionLibrary, DerivedSignaturesAreMadeOncePerModelAndKeyedBySettings) {
+  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  const SuggestionLibrary lib = SuggestionLibrary::load(store);
+  ASSERT_GE(lib.size(), 2);
+  std::atomic<int> made{0};
+  const SuggestionModel& m0 = lib.model(0);
+  auto make = [&] {
+    ++made;
+    return removal_signatures(m0);
+  };
+  // Several threads ask for model 0 at once: made once, everyone gets the same signatures.
+  std::vector<std::vector<Signature>> got(4);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t) threads.emplace_back([&, t] { got[t] = lib.derived_signatures(0, 7, make); });
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(made.load(), 1);
+  const std::vector<Signature> direct = removal_signatures(m0);
+  ASSERT_EQ(direct.size(), static_cast<std::size_t>(m0.num_segments) + 1);
+  ASSERT_FALSE(direct[0].empty());
+  for (const auto& g : got) {
+    ASSERT_EQ(g.size(), direct.size());
+    for (std::size_t k = 0; k < g.size(); ++k) {
+      EXPECT_EQ(g[k].empty(), direct[k].empty());
+      if (!g[k].empty()) {
+        EXPECT_FLOAT_EQ(signature_similarity(g[k], direct[k]), 1.0f);
+      }
+    }
+  }
+  // Another key: made again and not kept; the first key still hits the cache.
+  (void)lib.derived_signatures(0, 8, make);
+  EXPECT_EQ(made.load(), 2);
+  (void)lib.derived_signatures(0, 7, make);
+  EXPECT_EQ(made.load(), 2);
+  // Another model: its own entry.
+  (void)lib.derived_signatures(1, 7, make);
+  EXPECT_EQ(made.load(), 3);
 }
