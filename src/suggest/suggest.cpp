@@ -238,7 +238,9 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
 
   // Retrieval (paper section 2): rank by D3, then diversify the head of the ranking by MMR.
   const LibraryIndex& index = library.index();
-  const std::vector<float> sim = index.scan(query.analysis.d3);
+  const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
+  tbb::task_arena arena(std::max(1, threads));
+  std::vector<float> sim = index.scan(query.analysis.d3);
   std::vector<int> order;
   int excluded = -1;
   for (int i = 0; i < index.size(); ++i) {
@@ -248,6 +250,22 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   const std::vector<float> score = o.rerank ? index.rerank(sim, excluded) : sim;
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)]; });
   order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
+  const Signature query_d3 = o.removal_weight > 0 || o.partial_weight > 0 ? removal_d3(query.analysis.samples, o.removal_stride)
+                                                                          : Signature();
+  if (o.partial_weight > 0 && !o.rerank && !query_d3.empty()) {
+    // Partial retrieval (SuggestOptions::partial_weight): a model that looks more like the
+    // query once one of its segments is gone moves up by that lift.
+    std::vector<float> lift(order.size(), 0.0f);
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, order.size(), [&](std::size_t k) {
+        const int mi = order[k];
+        const auto removal = library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); });
+        for (float g : gains_from(query_d3, removal)) lift[k] = std::max(lift[k], g);
+      });
+    });
+    for (std::size_t k = 0; k < order.size(); ++k) sim[static_cast<std::size_t>(order[k])] += o.partial_weight * lift[k];
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
+  }
   // MMR reorders the head of the ranking (the `pool` best-ranked models); the rest follow in
   // ranking order. Relevance stays in similarity units: the k-th model of the (re-)ranked
   // order gets the k-th largest raw similarity (as LibraryIndex::search does).
@@ -274,15 +292,12 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   // per-model work (correspondence, segment scores, candidate signatures) runs for a batch of
   // models at once on `threads` threads; duplicates, feedback and streaming then go through
   // the batch in walk order, so the result does not depend on the thread count.
-  const int threads = o.threads > 0 ? o.threads : tbb::this_task_arena::max_concurrency();
-  tbb::task_arena arena(std::max(1, threads));
   CorrespondenceIndexOptions co = o.correspondence;
   co.threads = 1;              // each model's match runs on one thread (models run in parallel)
   co.build_threads = threads;
   std::optional<CorrespondenceIndex> built;
   arena.execute([&] { built.emplace(query.local, co); });
   const CorrespondenceIndex& correspondence = *built;
-  const Signature query_d3 = o.removal_weight > 0 ? removal_d3(query.analysis.samples, o.removal_stride) : Signature();
   struct Candidate {
     float score = 0;     // SegmentScore::score
     float relative = 0;  // SegmentScore::relative

@@ -91,6 +91,15 @@ struct SuggestOptions {
   // 0.59 / 0.68 / 0.70 raw, 0.57 / 0.68 / 0.70 re-ranked (tests whose class no walked model
   // had: 7 -> 11).
   bool rerank = false;
+  // Partial retrieval (not in the paper): each of the max_models_scanned best-ranked models
+  // gains partial_weight * max(0, its largest removal gain) in similarity before MMR, so a
+  // model that would match the query without one of its parts ranks as such. Uses the removal
+  // cue's D3s (removal_signatures, made once per model). Ignored with rerank. 0: off.
+  // Measured on LPSB part completion (304 models, defaults otherwise), hit@4 / hit@12 /
+  // novelty@12: 300 tests 0.703 / 0.830 / 0.694 off, 0.747 / 0.853 / 0.691 with 1 (tests
+  // whose class no walked model had: 21 -> 17); the first 100 of them 0.63 / 0.76 / 0.700
+  // off, 0.68 / 0.79 / 0.696 with 1. Median query 0.52 -> 0.50-0.56 s.
+  float partial_weight = 1.0f;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
   LocalSignatureOptions local;      // must match the library's local signatures

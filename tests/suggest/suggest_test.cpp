@@ -205,6 +205,42 @@ TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
   for (float g : removal_gains(q, m)) EXPECT_EQ(g, 0.0f);
 }
 
+TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirst) {
+  // With a dominant partial_weight the walk starts at the model whose removal of one segment
+  // brings it closest to the query; with 0 at the model of highest D3 similarity.
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[3], b.labels[3], "leg");
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  const ShapeAnalysis qa = analyze_mesh(q, ao);
+  SuggestOptions o;
+  o.lambda = 1.0f;  // walk in relevance order
+  o.models = 1;
+  o.partial_weight = 1e4f;
+  int best = -1;
+  float best_lift = 0;
+  for (int i = 0; i < b.library->size(); ++i) {
+    float lift = 0;
+    for (float g : removal_gains(qa.samples, b.library->model(i), o)) lift = std::max(lift, g);
+    if (lift > best_lift) {
+      best_lift = lift;
+      best = i;
+    }
+  }
+  ASSERT_GE(best, 0) << "no model gains from losing a segment";
+  const SuggestQuery prepared = prepare_query(qa, o);
+  const SuggestResult on = suggest(prepared, *b.library, o);
+  ASSERT_FALSE(on.models.empty());
+  EXPECT_EQ(on.models[0].model_index, best);
+  o.partial_weight = 0;
+  const SuggestResult off = suggest(prepared, *b.library, o);
+  ASSERT_FALSE(off.models.empty());
+  const std::vector<float> sim = b.library->index().scan(qa.d3);
+  const int nearest = static_cast<int>(std::max_element(sim.begin(), sim.end()) - sim.begin());
+  EXPECT_EQ(off.models[0].model_index, nearest);
+  EXPECT_NE(best, nearest);  // on this fixture the two orders differ, so both checks bite
+}
+
 TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
   const Built& b = library();
   SuggestOptions o;
