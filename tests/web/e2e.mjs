@@ -146,6 +146,9 @@ try {
   await page.keyboard.press(String(pickA + 1));
   await page.waitForFunction(() => window.__inspire.state.parts.length === 1, null, { timeout: 30000 });
   const p1 = (await parts())[0];
+  // The state (parts) is applied before the viewer selects the new part (main.js addSuggestion:
+  // applyState loads the part's mesh, then select), so wait for the selection, not just the part.
+  await page.waitForFunction(() => window.__inspire.viewer.selected !== null, null, { timeout: 30000 }).catch(() => {});
   check(await ui(() => window.__inspire.viewer.selected !== null), 'the added part is selected with the gizmo');
   await snap('added-one');
 
