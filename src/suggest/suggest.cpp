@@ -252,18 +252,26 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
   const Signature query_d3 = o.removal_weight > 0 || o.partial_weight > 0 ? removal_d3(query.analysis.samples, o.removal_stride)
                                                                           : Signature();
-  if (o.partial_weight > 0 && !o.rerank && !query_d3.empty()) {
-    // Partial retrieval (SuggestOptions::partial_weight): a model that looks more like the
-    // query once one of its segments is gone moves up by that lift.
-    std::vector<float> lift(order.size(), 0.0f);
+  // Removal gains of every scanned model (the walk is drawn from them), computed once here for
+  // both partial retrieval and the segment order (SuggestOptions::removal_weight).
+  std::vector<std::vector<float>> removal_gain(static_cast<std::size_t>(index.size()));
+  if (!query_d3.empty()) {
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, order.size(), [&](std::size_t k) {
         const int mi = order[k];
-        const auto removal = library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); });
-        for (float g : gains_from(query_d3, removal)) lift[k] = std::max(lift[k], g);
+        removal_gain[static_cast<std::size_t>(mi)] = gains_from(
+            query_d3, library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); }));
       });
     });
-    for (std::size_t k = 0; k < order.size(); ++k) sim[static_cast<std::size_t>(order[k])] += o.partial_weight * lift[k];
+  }
+  if (o.partial_weight > 0 && !o.rerank && !query_d3.empty()) {
+    // Partial retrieval (SuggestOptions::partial_weight): a model that looks more like the
+    // query once one of its segments is gone moves up by that lift.
+    for (const int mi : order) {
+      float lift = 0;
+      for (float g : removal_gain[static_cast<std::size_t>(mi)]) lift = std::max(lift, g);
+      sim[static_cast<std::size_t>(mi)] += o.partial_weight * lift;
+    }
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
   }
   // MMR reorders the head of the ranking (the `pool` best-ranked models); the rest follow in
@@ -323,12 +331,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     } else {
       const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
       const std::vector<float> means = segment_means(cr, query.local.size(), m, o);
-      std::vector<float> gain(means.size(), 0.0f);
-      if (o.removal_weight > 0 && !query_d3.empty()) {
-        // The model's removal D3s do not depend on the query: made once per library model.
-        gain = gains_from(query_d3, library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(m, o); }));
-        gain.resize(means.size(), 0.0f);
-      }
+      std::vector<float> gain = o.removal_weight > 0 ? removal_gain[static_cast<std::size_t>(mi)] : std::vector<float>();
+      gain.resize(means.size(), 0.0f);
       // Eligible segments: the best-matched one stands for "what the query has" (see
       // SuggestOptions::relative_threshold); the threshold is on the means, the order among
       // those below it by the means with the removal factor.
