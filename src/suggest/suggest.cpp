@@ -260,7 +260,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       tbb::parallel_for(std::size_t{0}, order.size(), [&](std::size_t k) {
         const int mi = order[k];
         removal_gain[static_cast<std::size_t>(mi)] = gains_from(
-            query_d3, library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); }));
+            query_d3, *library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); }));
       });
     });
   }

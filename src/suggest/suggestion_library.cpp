@@ -19,7 +19,7 @@ struct SuggestionLibrary::Lazy {
 struct SuggestionLibrary::Derived {
   std::unique_ptr<std::once_flag[]> once;       // per model
   std::vector<std::uint64_t> key;               // per model, set once under once[i]
-  std::vector<std::vector<Signature>> values;   // per model, set once under once[i]
+  std::vector<DerivedSignatures> values;        // per model, set once under once[i]
 };
 
 void finish_segment_stats(SuggestionModel& m) {
@@ -40,17 +40,17 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     throw std::invalid_argument("SuggestionLibrary: one model per index entry");
   const auto n = models_.size();
   derived_ = std::make_unique<Derived>(Derived{std::make_unique<std::once_flag[]>(n), std::vector<std::uint64_t>(n, 0),
-                                               std::vector<std::vector<Signature>>(n)});
+                                               std::vector<DerivedSignatures>(n)});
 }
 
-std::vector<Signature> SuggestionLibrary::derived_signatures(int i, std::uint64_t key,
-                                                             const std::function<std::vector<Signature>()>& make) const {
+SuggestionLibrary::DerivedSignatures SuggestionLibrary::derived_signatures(
+    int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const {
   const auto k = static_cast<std::size_t>(i);
   std::call_once(derived_->once[k], [&] {
-    derived_->values[k] = make();
+    derived_->values[k] = std::make_shared<const std::vector<Signature>>(make());
     derived_->key[k] = key;
   });
-  return derived_->key[k] == key ? derived_->values[k] : make();
+  return derived_->key[k] == key ? derived_->values[k] : std::make_shared<const std::vector<Signature>>(make());
 }
 
 SuggestionLibrary::SuggestionLibrary(SuggestionLibrary&&) noexcept = default;

@@ -61,8 +61,10 @@ class SuggestionLibrary {
   // Query-independent signatures derived from model i (the removal cue's D3s, suggest/
   // suggest.h), made by `make` on first use and kept for the library's lifetime; `key` names
   // the settings they were made with. The first key asked for model i is cached; a call with
-  // another key gets a fresh result of `make`, not kept. Safe from several threads at once.
-  std::vector<Signature> derived_signatures(int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const;
+  // another key gets a fresh result of `make`, not kept. Returns a shared, never null handle
+  // (no copy of the cached signatures). Safe from several threads at once.
+  using DerivedSignatures = std::shared_ptr<const std::vector<Signature>>;
+  DerivedSignatures derived_signatures(int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const;
 
  private:
   SuggestionLibrary() = default;

@@ -125,7 +125,7 @@ TEST(SuggestionLibrary, DerivedSignaturesAreMadeOncePerModelAndKeyedBySettings) 
     return removal_signatures(m0);
   };
   // Several threads ask for model 0 at once: made once, everyone gets the same signatures.
-  std::vector<std::vector<Signature>> got(4);
+  std::vector<SuggestionLibrary::DerivedSignatures> got(4);
   std::vector<std::thread> threads;
   for (std::size_t t = 0; t < got.size(); ++t) threads.emplace_back([&, t] { got[t] = lib.derived_signatures(0, 7, make); });
   for (auto& t : threads) t.join();
@@ -133,7 +133,10 @@ TEST(SuggestionLibrary, DerivedSignaturesAreMadeOncePerModelAndKeyedBySettings) 
   const std::vector<Signature> direct = removal_signatures(m0);
   ASSERT_EQ(direct.size(), static_cast<std::size_t>(m0.num_segments) + 1);
   ASSERT_FALSE(direct[0].empty());
-  for (const auto& g : got) {
+  for (const auto& p : got) {
+    ASSERT_TRUE(p);
+    EXPECT_EQ(p.get(), got[0].get());  // one cached copy, shared
+    const std::vector<Signature>& g = *p;
     ASSERT_EQ(g.size(), direct.size());
     for (std::size_t k = 0; k < g.size(); ++k) {
       EXPECT_EQ(g[k].empty(), direct[k].empty());
