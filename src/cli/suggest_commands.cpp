@@ -35,6 +35,9 @@ int run_suggest(const SuggestArgs& a) {
   const SuggestionLibrary lib = SuggestionLibrary::load(store);
   if (lib.size() == 0)
     throw InputError(a.library + ": no model has segments and local signatures yet; run `inspire index` on it again");
+  if (lib.without_removal() > 0)
+    std::fprintf(stderr, "note: %d models of %s lack stored removal signatures (an older library); they are made now, "
+                 "which is slower. `inspire index` on the library adds them.\n", lib.without_removal(), a.library.c_str());
   AnalyzeOptions ao;
   if (auto n = store.meta_get("samples")) ao.sampling.count = std::stoi(*n);
   const Mesh query_mesh = load_mesh(a.mesh).mesh;

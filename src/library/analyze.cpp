@@ -51,6 +51,7 @@ void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options) {
   LocalSignatureOptions lo = options.local;
   if (!options.parallel) lo.threads = 1;
   a.local = compute_local_signatures(a.samples, lo).signatures;
+  a.removal = removal_signatures(a.samples, a.segments.sample_segment, options.removal);
 }
 
 ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptions& options) {

@@ -11,6 +11,7 @@
 #include "descriptors/histogram_pyramid.h"
 #include "descriptors/local_signature.h"
 #include "descriptors/shape_diameter.h"
+#include "library/removal_d3.h"
 #include "library/segment_labels.h"
 #include "sampling/sample_surface.h"
 #include "segmentation/segment_mesh.h"
@@ -32,6 +33,8 @@ struct AnalyzeOptions {
                                   // what a library model needs to give suggestions
   SegmentationOptions segmentation;   // with library_stages
   LocalSignatureOptions local;        // with library_stages
+  RemovalOptions removal;             // with library_stages: removal signatures (not in the
+                                      // fingerprint: the blob records its own options)
 };
 
 // Everything computed for one shape. A value type.
@@ -43,13 +46,14 @@ struct ShapeAnalysis {
   Signature d2;         // quantized D2 pyramid
   LocalSignatures local;    // with library_stages: one local signature per sample
   SegmentLabels segments;   // with library_stages: segment of every face and sample
+  RemovalSignatures removal;  // with library_stages: D3 without each segment (library/removal_d3.h)
   double seconds = 0;   // wall time of analyze_mesh (analyze_file: with loading)
   double cpu_seconds = 0;  // CPU time of the calling thread for the same work (the true cost
                            // per model when shapes run one per thread, options.parallel off)
 };
 
-// The library stages alone (segmentation and local signatures) on a mesh in unit-cube
-// coordinates whose samples already have SDF; fills a.local and a.segments.
+// The library stages alone (segmentation, local signatures, removal signatures) on a mesh in
+// unit-cube coordinates whose samples already have SDF; fills a.local, a.segments, a.removal.
 void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options);
 
 // Runs the pipeline on `mesh` (original coordinates). Throws InputError when the mesh has

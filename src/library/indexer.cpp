@@ -15,6 +15,8 @@
 #include "io/load_mesh.h"
 #include "library/file_hash.h"
 #include "library/model_blobs.h"
+#include "library/removal_d3.h"
+#include "library/segment_labels.h"
 #include "library/store.h"
 
 namespace inspire {
@@ -58,6 +60,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     std::string hash;
     bool existed;
     std::int64_t upgrade_id = 0;  // > 0: unchanged model that only lacks the library stages
+    bool removal_only = false;    // ... and of them only the removal signatures
   };
   std::vector<Job> jobs;
   std::mutex mu;
@@ -79,13 +82,13 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     const auto rec = store.find_by_path(f.string());
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
       const auto kinds = store.blob_kinds(rec->id);
-      const bool complete = !options.analyze.library_stages ||
-                            (std::count(kinds.begin(), kinds.end(), kBlobSegments) && std::count(kinds.begin(), kinds.end(), kBlobLocal));
-      if (complete) {
+      auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
+      const bool stages = has(kBlobSegments) && has(kBlobLocal);
+      if (!options.analyze.library_stages || (stages && has(kBlobRemoval))) {
         ++result.unchanged;
         continue;
       }
-      jobs.push_back({f, hash, true, rec->id});
+      jobs.push_back({f, hash, true, rec->id, stages});
       continue;
     }
     jobs.push_back({f, hash, rec.has_value()});
@@ -103,6 +106,24 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
   tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) {
     const Job& job = jobs[i];
     try {
+      if (job.removal_only) {
+        // A library indexed before removal signatures existed: they come from the stored
+        // samples and segments alone (about 8 ms per model).
+        const auto t_up = std::chrono::steady_clock::now();
+        const auto samples = store.get_blob(job.upgrade_id, kBlobSamples);
+        const auto segments = store.get_blob(job.upgrade_id, kBlobSegments);
+        if (!samples || !segments) throw InputError(job.path.string() + ": stored samples or segments are missing; re-index with --force");
+        const RemovalSignatures r = removal_signatures(samples_from_bytes(*samples),
+                                                       segment_labels_from_bytes(*segments).sample_segment, per_shape.removal);
+        store.add_blobs(job.upgrade_id, {{kBlobRemoval, r.to_bytes()}});
+        std::lock_guard<std::mutex> lock(mu);
+        ++result.upgraded;
+        cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();
+        ++analyzed;
+        const std::size_t d = ++done;
+        if (progress) progress(d, total);
+        return;
+      }
       if (job.upgrade_id > 0) {
         // An old library: add segments and local signatures from the stored samples; the
         // signatures already stored are not recomputed.
@@ -115,7 +136,9 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
         if (!blob) throw InputError(job.path.string() + ": stored samples are missing; re-index with --force");
         a.samples = samples_from_bytes(*blob);
         run_library_stages(a, per_shape);
-        store.add_blobs(job.upgrade_id, {{kBlobLocal, a.local.to_bytes()}, {kBlobSegments, segment_labels_to_bytes(a.segments)}});
+        store.add_blobs(job.upgrade_id, {{kBlobLocal, a.local.to_bytes()},
+                                         {kBlobSegments, segment_labels_to_bytes(a.segments)},
+                                         {kBlobRemoval, a.removal.to_bytes()}});
         std::lock_guard<std::mutex> lock(mu);
         ++result.upgraded;
         cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();

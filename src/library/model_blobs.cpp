@@ -11,6 +11,7 @@ BlobMap model_blobs(const ShapeAnalysis& a) {
   b[kBlobSamples] = samples_to_bytes(a.samples);
   if (!a.local.empty()) b[kBlobLocal] = a.local.to_bytes();
   if (!a.segments.face_segment.empty()) b[kBlobSegments] = segment_labels_to_bytes(a.segments);
+  if (!a.removal.d3.empty()) b[kBlobRemoval] = a.removal.to_bytes();
   return b;
 }
 

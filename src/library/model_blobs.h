@@ -12,6 +12,7 @@ inline constexpr const char* kBlobD2 = "d2";            // Signature::to_bytes o
 inline constexpr const char* kBlobSamples = "samples";  // samples_to_bytes (with SDF)
 inline constexpr const char* kBlobLocal = "local";      // LocalSignatures::to_bytes, one per sample
 inline constexpr const char* kBlobSegments = "segments";  // segment_labels_to_bytes (faces, samples)
+inline constexpr const char* kBlobRemoval = "removal";    // RemovalSignatures::to_bytes (library/removal_d3.h)
 
 // The blobs of one analyzed shape.
 BlobMap model_blobs(const ShapeAnalysis& analysis);

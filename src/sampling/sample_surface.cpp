@@ -55,4 +55,22 @@ SampleSet sample_surface(const Mesh& mesh, const SampleSurfaceOptions& options) 
   return s;
 }
 
+SampleSet sample_subset(const SampleSet& samples, const std::vector<int>& idx) {
+  SampleSet sub;
+  const auto n = static_cast<Eigen::Index>(idx.size());
+  sub.P.resize(n, 3);
+  sub.N.resize(n, 3);
+  sub.face.resize(idx.size());
+  const bool sdf = samples.sdf.size() == static_cast<std::size_t>(samples.size());
+  if (sdf) sub.sdf.resize(idx.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    const auto i = static_cast<Eigen::Index>(idx[k]);
+    sub.P.row(static_cast<Eigen::Index>(k)) = samples.P.row(i);
+    sub.N.row(static_cast<Eigen::Index>(k)) = samples.N.row(i);
+    sub.face[k] = samples.face.size() > static_cast<std::size_t>(i) ? samples.face[static_cast<std::size_t>(i)] : 0;
+    if (sdf) sub.sdf[k] = samples.sdf[static_cast<std::size_t>(i)];
+  }
+  return sub;
+}
+
 }  // namespace inspire

@@ -23,4 +23,8 @@ MatX3f face_normals(const Mesh& mesh);
 // Area of every face.
 std::vector<float> face_areas(const Mesh& mesh);
 
+// The samples `idx` of `samples`, in that order: positions, normals, faces and (when present)
+// SDF values. Precondition: every index is in [0, samples.size()).
+SampleSet sample_subset(const SampleSet& samples, const std::vector<int>& idx);
+
 }  // namespace inspire

@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "descriptors/d3.h"
+#include "sampling/sample_surface.h"
 
 namespace inspire {
 
@@ -106,24 +107,6 @@ std::vector<float> segment_means(const CorrespondenceResult& cr, int nq, const S
 
 }  // namespace
 
-namespace {
-
-// The samples idx of `samples` (positions and SDF; normals zero, faces 0: D3 reads neither).
-SampleSet sample_subset(const SampleSet& samples, const std::vector<int>& idx) {
-  SampleSet sub;
-  sub.P.resize(static_cast<Eigen::Index>(idx.size()), 3);
-  sub.sdf.resize(idx.size());
-  for (std::size_t k = 0; k < idx.size(); ++k) {
-    sub.P.row(static_cast<Eigen::Index>(k)) = samples.P.row(idx[k]);
-    sub.sdf[k] = samples.sdf[static_cast<std::size_t>(idx[k])];
-  }
-  sub.N = MatX3f::Zero(sub.P.rows(), 3);
-  sub.face.assign(idx.size(), 0);
-  return sub;
-}
-
-}  // namespace
-
 Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
   std::vector<int> idx;
   for (int i = 0; i < samples.size(); ++i)
@@ -136,33 +119,17 @@ Signature segment_signature(const SampleSet& samples, const std::vector<int>& sa
   return d3_signature(sample_subset(samples, idx), o);
 }
 
-Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment, int skip_segment) {
-  if (static_cast<int>(samples.sdf.size()) != samples.size() || stride < 1) return {};
-  std::vector<int> idx;
-  for (int i = 0; i < samples.size(); i += stride)
-    if (!sample_segment || (*sample_segment)[static_cast<std::size_t>(i)] != skip_segment) idx.push_back(i);
-  if (idx.size() < 8) return {};
-  D3Options o;  // the library's default D3 (as analyze_mesh computes it)
-  o.parallel = false;
-  return d3_signature(sample_subset(samples, idx), o);
-}
-
-std::vector<Signature> removal_signatures(const SuggestionModel& model, const SuggestOptions& options) {
-  std::vector<Signature> out(static_cast<std::size_t>(std::max(0, model.num_segments)) + 1);
-  if (static_cast<int>(model.sample_segment.size()) != model.samples.size()) return out;
-  out[0] = removal_d3(model.samples, options.removal_stride);
-  if (out[0].empty()) return out;
-  for (int s = 0; s < model.num_segments; ++s) {
-    const float share = model.segment_share[static_cast<std::size_t>(s)];
-    if (share >= options.min_segment_share && share <= options.max_segment_share)
-      out[static_cast<std::size_t>(s) + 1] = removal_d3(model.samples, options.removal_stride, &model.sample_segment, s);
-  }
-  return out;
+RemovalOptions removal_options(const SuggestOptions& o) {
+  RemovalOptions r;
+  r.stride = o.removal_stride;
+  r.min_segment_share = o.min_segment_share;
+  r.max_segment_share = o.max_segment_share;
+  return r;
 }
 
 namespace {
 
-// removal_gains from the query's removal D3 and the model's removal_signatures.
+// removal_gains from the query's removal D3 and the model's removal signatures (d3).
 std::vector<float> gains_from(const Signature& query_d3, const std::vector<Signature>& removal) {
   std::vector<float> gain(removal.empty() ? 0 : removal.size() - 1, 0.0f);
   if (query_d3.empty() || removal.empty() || removal[0].empty() || !query_d3.compatible(removal[0])) return gain;
@@ -172,21 +139,12 @@ std::vector<float> gains_from(const Signature& query_d3, const std::vector<Signa
   return gain;
 }
 
-// What removal_signatures depend on, for SuggestionLibrary::derived_signatures.
-std::uint64_t removal_key(const SuggestOptions& o) {
-  std::uint32_t lo = 0, hi = 0;
-  std::memcpy(&lo, &o.min_segment_share, sizeof lo);
-  std::memcpy(&hi, &o.max_segment_share, sizeof hi);
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(o.removal_stride)) * 0x9E3779B97F4A7C15ull) ^
-         (static_cast<std::uint64_t>(lo) << 32) ^ hi;
-}
-
 }  // namespace
 
 std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options,
                                  const Signature& query_d3) {
   const Signature q = query_d3.empty() ? removal_d3(query, options.removal_stride) : query_d3;
-  std::vector<float> gain = gains_from(q, removal_signatures(model, options));
+  std::vector<float> gain = gains_from(q, removal_signatures(model.samples, model.sample_segment, removal_options(options)).d3);
   gain.resize(static_cast<std::size_t>(std::max(0, model.num_segments)), 0.0f);
   return gain;
 }
@@ -249,24 +207,26 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   }
   const std::vector<float> score = o.rerank ? index.rerank(sim, excluded) : sim;
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)]; });
-  order.resize(std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned))));
-  const Signature query_d3 = o.removal_weight > 0 || o.partial_weight > 0 ? removal_d3(query.analysis.samples, o.removal_stride)
-                                                                          : Signature();
-  // Removal gains of every scanned model (the walk is drawn from them), computed once here for
-  // both partial retrieval and the segment order (SuggestOptions::removal_weight).
+  const std::size_t scanned = std::min(order.size(), static_cast<std::size_t>(std::max(1, o.max_models_scanned)));
+  const RemovalOptions ro = removal_options(o);
+  const Signature query_d3 =
+      o.removal_weight > 0 || o.partial_weight > 0 ? removal_d3(query.analysis.samples, ro.stride) : Signature();
+  // Partial retrieval (SuggestOptions::partial_weight) ranks the whole library, so it needs the
+  // removal gains of every model; the segment order only those of the scanned ones. Computed
+  // once here for both.
+  const bool partial = o.partial_weight > 0 && !o.rerank && !query_d3.empty();
   std::vector<std::vector<float>> removal_gain(static_cast<std::size_t>(index.size()));
   if (!query_d3.empty()) {
     arena.execute([&] {
-      tbb::parallel_for(std::size_t{0}, order.size(), [&](std::size_t k) {
+      tbb::parallel_for(std::size_t{0}, partial ? order.size() : scanned, [&](std::size_t k) {
         const int mi = order[k];
-        removal_gain[static_cast<std::size_t>(mi)] = gains_from(
-            query_d3, *library.derived_signatures(mi, removal_key(o), [&] { return removal_signatures(library.model(mi), o); }));
+        removal_gain[static_cast<std::size_t>(mi)] = gains_from(query_d3, library.removal(mi, ro)->d3);
       });
     });
   }
-  if (o.partial_weight > 0 && !o.rerank && !query_d3.empty()) {
-    // Partial retrieval (SuggestOptions::partial_weight): a model that looks more like the
-    // query once one of its segments is gone moves up by that lift.
+  if (partial) {
+    // A model that looks more like the query once one of its segments is gone moves up by that
+    // lift, from anywhere in the library.
     for (const int mi : order) {
       float lift = 0;
       for (float g : removal_gain[static_cast<std::size_t>(mi)]) lift = std::max(lift, g);
@@ -274,6 +234,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     }
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return sim[static_cast<std::size_t>(a)] > sim[static_cast<std::size_t>(b)]; });
   }
+  order.resize(scanned);
   // MMR reorders the head of the ranking (the `pool` best-ranked models); the rest follow in
   // ranking order. Relevance stays in similarity units: the k-th model of the (re-)ranked
   // order gets the k-th largest raw similarity (as LibraryIndex::search does).

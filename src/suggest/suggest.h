@@ -58,8 +58,8 @@ struct SuggestOptions {
   // without that segment minus its similarity to the whole model (removal_gains). 0: off.
   // Measured on LPSB part completion (304 models, defaults otherwise), hit@4 / hit@12 /
   // novelty@12: 300 tests 0.690 / 0.823 / 0.679 off, 0.703 / 0.830 / 0.694 with 30; the first
-  // 100 of them 0.65 / 0.78 / 0.688 off, 0.63 / 0.76 / 0.700 with 30. The model side is made
-  // once per library model and kept (SuggestionLibrary::derived_signatures): the median query
+  // 100 of them 0.65 / 0.78 / 0.688 off, 0.63 / 0.76 / 0.700 with 30. The model side is stored
+  // at index time or made once per model and kept (SuggestionLibrary::removal): the median query
   // of those 100 takes 0.49 s off, 0.52 s with it (0.57 s when made anew for every query; 2
   // cores). Applying the factor before the threshold as well
   // measured the same (0.703 / 0.837 / 0.693 on the 300) but gave an identical shape
@@ -91,14 +91,17 @@ struct SuggestOptions {
   // 0.59 / 0.68 / 0.70 raw, 0.57 / 0.68 / 0.70 re-ranked (tests whose class no walked model
   // had: 7 -> 11).
   bool rerank = false;
-  // Partial retrieval (not in the paper): each of the max_models_scanned best-ranked models
-  // gains partial_weight * max(0, its largest removal gain) in similarity before MMR, so a
-  // model that would match the query without one of its parts ranks as such. Uses the removal
-  // cue's D3s (removal_signatures, made once per model). Ignored with rerank. 0: off.
+  // Partial retrieval (not in the paper): every library model gains partial_weight * max(0, its
+  // largest removal gain) in similarity before the max_models_scanned best are kept for MMR, so
+  // a model that would match the query without one of its parts ranks as such. Uses the
+  // removal cue's D3s (SuggestionLibrary::removal: stored by the indexer, so a query only
+  // compares, about 4000 compares on the 304 LPSB models). Ignored with rerank. 0: off.
   // Measured on LPSB part completion (304 models, defaults otherwise), hit@4 / hit@12 /
-  // novelty@12: 300 tests 0.703 / 0.830 / 0.694 off, 0.747 / 0.853 / 0.691 with 1 (tests
-  // whose class no walked model had: 21 -> 17); the first 100 of them 0.63 / 0.76 / 0.700
-  // off, 0.68 / 0.79 / 0.696 with 1. Median query 0.52 -> 0.50-0.56 s.
+  // novelty@12: 300 tests 0.703 / 0.830 / 0.694 off; 0.747 / 0.853 / 0.691 with 1 lifting only
+  // the 60 D3-nearest models (tests whose class no walked model had: 21 -> 17); 0.750 / 0.863
+  // / 0.697 with 1 lifting the whole library (retrieval misses 11). The first 100 of them:
+  // 0.63 / 0.76 / 0.700 off, 0.68 / 0.79 / 0.696 with the 60 nearest, 0.67 / 0.81 / 0.699 with
+  // the whole library. Median query 0.52 -> 0.50-0.56 s, unchanged by the whole-library lift.
   float partial_weight = 1.0f;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
@@ -172,16 +175,12 @@ std::pair<int, int> parse_suggestion_id(const std::string& id, const SuggestionL
 // options.removal_stride-th sample, with the SDF values as sampled on the whole shapes.
 // Segments outside [min_segment_share, max_segment_share] and shapes without SDF values get 0.
 // `query_d3`, when not empty, is the query's D3 on those samples (removal_d3 of the query),
-// computed once per query.
+// computed once per query. The model side is library/removal_d3.h's removal_signatures.
 std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& model, const SuggestOptions& options = {},
                                  const Signature& query_d3 = {});
-// The model side of removal_gains, which does not depend on the query: element 0 the D3 of
-// the whole model, element 1 + s that without segment s (empty where removal_gains gives 0).
-std::vector<Signature> removal_signatures(const SuggestionModel& model, const SuggestOptions& options = {});
-// The D3 that removal_gains compares: of every stride-th sample of `samples`, leaving out those
-// of `skip_segment` in `sample_segment` (nullptr: none). Empty for fewer than 8 samples or no SDF.
-Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int>* sample_segment = nullptr,
-                     int skip_segment = -1);
+// The removal signatures' settings that `options` implies (removal_stride and the eligible
+// segment shares): what removal_gains and SuggestionLibrary::removal are asked for.
+RemovalOptions removal_options(const SuggestOptions& options);
 
 // D3 signature of the samples of one segment (distances normalized by the segment's own
 // extent), used to compare suggestions with each other.

@@ -16,10 +16,9 @@ struct SuggestionLibrary::Lazy {
   std::vector<LocalSignatures> local;        // per model, filled once under loaded[i]
 };
 
-struct SuggestionLibrary::Derived {
-  std::unique_ptr<std::once_flag[]> once;       // per model
-  std::vector<std::uint64_t> key;               // per model, set once under once[i]
-  std::vector<DerivedSignatures> values;        // per model, set once under once[i]
+struct SuggestionLibrary::Removal {
+  std::unique_ptr<std::once_flag[]> once;                        // per model
+  std::vector<std::shared_ptr<const RemovalSignatures>> kept;    // per model: read at load, or set once under once[i]
 };
 
 void finish_segment_stats(SuggestionModel& m) {
@@ -39,18 +38,19 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
   if (static_cast<int>(models_.size()) != index_.size())
     throw std::invalid_argument("SuggestionLibrary: one model per index entry");
   const auto n = models_.size();
-  derived_ = std::make_unique<Derived>(Derived{std::make_unique<std::once_flag[]>(n), std::vector<std::uint64_t>(n, 0),
-                                               std::vector<DerivedSignatures>(n)});
+  removal_ = std::make_unique<Removal>(
+      Removal{std::make_unique<std::once_flag[]>(n), std::vector<std::shared_ptr<const RemovalSignatures>>(n)});
 }
 
-SuggestionLibrary::DerivedSignatures SuggestionLibrary::derived_signatures(
-    int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const {
+std::shared_ptr<const RemovalSignatures> SuggestionLibrary::removal(int i, const RemovalOptions& options) const {
   const auto k = static_cast<std::size_t>(i);
-  std::call_once(derived_->once[k], [&] {
-    derived_->values[k] = std::make_shared<const std::vector<Signature>>(make());
-    derived_->key[k] = key;
+  const SuggestionModel& m = models_[k];
+  auto make = [&] { return std::make_shared<const RemovalSignatures>(removal_signatures(m.samples, m.sample_segment, options)); };
+  auto& kept = removal_->kept[k];
+  std::call_once(removal_->once[k], [&] {
+    if (!kept) kept = make();
   });
-  return derived_->key[k] == key ? derived_->values[k] : std::make_shared<const std::vector<Signature>>(make());
+  return kept->options == options ? kept : make();
 }
 
 SuggestionLibrary::SuggestionLibrary(SuggestionLibrary&&) noexcept = default;
@@ -96,6 +96,7 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
   });
   std::vector<SuggestionModel> models;
   models.reserve(static_cast<std::size_t>(index.size()));
+  std::vector<std::shared_ptr<const RemovalSignatures>> removal;  // per model, read from the store (null: none)
   for (const ModelRecord& rec : index.models()) {
     const auto samples = store.get_blob(rec.id, kBlobSamples);
     const auto segs = store.get_blob(rec.id, kBlobSegments);
@@ -115,9 +116,25 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
       m.local = local_from_blob(store, rec, *local);
     }
     finish_segment_stats(m);
+    if (const auto blob = store.get_blob(rec.id, kBlobRemoval)) {
+      try {
+        RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
+        if (r.d3.size() == static_cast<std::size_t>(m.num_segments) + 1)  // else stale: made again on first use
+          removal.push_back(std::make_shared<const RemovalSignatures>(std::move(r)));
+        else
+          removal.emplace_back();
+      } catch (const InputError& e) {
+        throw InputError(store.path().string() + ": model " + rec.path + ": damaged removal signatures (" + e.what() +
+                         "; re-index with --force)");
+      }
+    } else {
+      removal.emplace_back();
+    }
     models.push_back(std::move(m));
   }
   SuggestionLibrary lib(std::move(index), std::move(models));
+  lib.without_removal_ = static_cast<int>(std::count(removal.begin(), removal.end(), nullptr));
+  lib.removal_->kept = std::move(removal);
   lib.skipped_ = skipped;
   if (options.lazy_local) {
     lib.lazy_ = std::make_unique<Lazy>(Lazy{LibraryStore::open(store.path(), OpenMode::kReadOnly),

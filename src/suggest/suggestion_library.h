@@ -4,7 +4,6 @@
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -13,6 +12,7 @@
 #include "descriptors/histogram_pyramid.h"
 #include "descriptors/local_signature.h"
 #include "library/library_index.h"
+#include "library/removal_d3.h"
 #include "library/store.h"
 
 namespace inspire {
@@ -37,7 +37,7 @@ struct SuggestionLibraryOptions {
 
 // Owns all models' data (and, when lazy, its own read-only handle on the library file, which
 // must stay in place while the library is used). Immutable after construction except for the
-// lazily loaded local signatures and the derived signatures, each made once under
+// lazily loaded local signatures and the removal signatures, each made once under
 // std::call_once: every const method is safe from several threads at once.
 class SuggestionLibrary {
  public:
@@ -58,23 +58,26 @@ class SuggestionLibrary {
   const LocalSignatures& local(int i) const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
-  // Query-independent signatures derived from model i (the removal cue's D3s, suggest/
-  // suggest.h), made by `make` on first use and kept for the library's lifetime; `key` names
-  // the settings they were made with. The first key asked for model i is cached; a call with
-  // another key gets a fresh result of `make`, not kept. Returns a shared, never null handle
-  // (no copy of the cached signatures). Safe from several threads at once.
-  using DerivedSignatures = std::shared_ptr<const std::vector<Signature>>;
-  DerivedSignatures derived_signatures(int i, std::uint64_t key, const std::function<std::vector<Signature>()>& make) const;
+  // Models whose removal signatures the library file lacks (indexed before they existed): each
+  // costs about 8 ms on the first query; `inspire index` on the library adds them.
+  int without_removal() const { return without_removal_; }
+  // The removal signatures of model i made with `options` (library/removal_d3.h; the removal
+  // cue and partial retrieval of suggest/suggest.h). Those the library file holds are read at
+  // load; a model without them gets them made on first use and kept. Options other than the
+  // kept ones give a freshly made result, not kept. A shared handle, never null (no copy of the
+  // kept signatures). Safe from several threads at once.
+  std::shared_ptr<const RemovalSignatures> removal(int i, const RemovalOptions& options) const;
 
  private:
   SuggestionLibrary() = default;
   LibraryIndex index_;
   std::vector<SuggestionModel> models_;
   int skipped_ = 0;
+  int without_removal_ = 0;
   struct Lazy;                  // the store handle and per-model once flags
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
-  struct Derived;                  // derived_signatures' per-model once flags and results
-  std::unique_ptr<Derived> derived_;
+  struct Removal;                  // removal(): per-model once flags and kept signatures
+  std::unique_ptr<Removal> removal_;
 };
 
 // Fills num_segments and segment_share from sample_segment.

@@ -205,7 +205,7 @@ TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
   for (float g : removal_gains(q, m)) EXPECT_EQ(g, 0.0f);
 }
 
-TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirst) {
+TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirstFromTheWholeLibrary) {
   // With a dominant partial_weight the walk starts at the model whose removal of one segment
   // brings it closest to the query; with 0 at the model of highest D3 similarity.
   const Built& b = library();
@@ -239,6 +239,13 @@ TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirst) {
   const int nearest = static_cast<int>(std::max_element(sim.begin(), sim.end()) - sim.begin());
   EXPECT_EQ(off.models[0].model_index, nearest);
   EXPECT_NE(best, nearest);  // on this fixture the two orders differ, so both checks bite
+  // The lift ranks the whole library, not only the max_models_scanned D3-nearest: with a single
+  // model scanned the walk is still at `best`, not at `nearest`.
+  o.partial_weight = 1e4f;
+  o.max_models_scanned = 1;
+  const SuggestResult one = suggest(prepared, *b.library, o);
+  ASSERT_EQ(one.models.size(), 1u);
+  EXPECT_EQ(one.models[0].model_index, best);
 }
 
 TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <map>
 #include <filesystem>
 #include <thread>
 #include <unistd.h>
@@ -13,6 +15,9 @@
 #include "core/error.h"
 #include "library/indexer.h"
 #include "library/model_blobs.h"
+#include "library/removal_d3.h"
+#include "library/segment_labels.h"
+#include "sampling/sample_blob.h"
 #include "suggest/suggest.h"
 #include "synth/generator.h"
 #include "synth/off_writer.h"
@@ -114,43 +119,140 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     }
 }
 
-TEST(SuggestionLibrary, DerivedSignaturesAreMadeOncePerModelAndKeyedBySettings) {
-  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
-  const SuggestionLibrary lib = SuggestionLibrary::load(store);
-  ASSERT_GE(lib.size(), 2);
-  std::atomic<int> made{0};
-  const SuggestionModel& m0 = lib.model(0);
-  auto make = [&] {
-    ++made;
-    return removal_signatures(m0);
-  };
-  // Several threads ask for model 0 at once: made once, everyone gets the same signatures.
-  std::vector<SuggestionLibrary::DerivedSignatures> got(4);
-  std::vector<std::thread> threads;
-  for (std::size_t t = 0; t < got.size(); ++t) threads.emplace_back([&, t] { got[t] = lib.derived_signatures(0, 7, make); });
-  for (auto& t : threads) t.join();
-  EXPECT_EQ(made.load(), 1);
-  const std::vector<Signature> direct = removal_signatures(m0);
-  ASSERT_EQ(direct.size(), static_cast<std::size_t>(m0.num_segments) + 1);
-  ASSERT_FALSE(direct[0].empty());
-  for (const auto& p : got) {
-    ASSERT_TRUE(p);
-    EXPECT_EQ(p.get(), got[0].get());  // one cached copy, shared
-    const std::vector<Signature>& g = *p;
-    ASSERT_EQ(g.size(), direct.size());
-    for (std::size_t k = 0; k < g.size(); ++k) {
-      EXPECT_EQ(g[k].empty(), direct[k].empty());
-      if (!g[k].empty()) {
-        EXPECT_FLOAT_EQ(signature_similarity(g[k], direct[k]), 1.0f);
-      }
+namespace {
+
+void expect_same_signatures(const RemovalSignatures& a, const RemovalSignatures& b) {
+  ASSERT_EQ(a.d3.size(), b.d3.size());
+  for (std::size_t k = 0; k < a.d3.size(); ++k) {
+    EXPECT_EQ(a.d3[k].empty(), b.d3[k].empty()) << k;
+    if (!a.d3[k].empty() && !b.d3[k].empty()) {
+      EXPECT_FLOAT_EQ(signature_similarity(a.d3[k], b.d3[k]), 1.0f) << k;
     }
   }
-  // Another key: made again and not kept; the first key still hits the cache.
-  (void)lib.derived_signatures(0, 8, make);
-  EXPECT_EQ(made.load(), 2);
-  (void)lib.derived_signatures(0, 7, make);
-  EXPECT_EQ(made.load(), 2);
-  // Another model: its own entry.
-  (void)lib.derived_signatures(1, 7, make);
-  EXPECT_EQ(made.load(), 3);
+}
+
+}  // namespace
+
+TEST(SuggestionLibrary, RemovalSignaturesAreStoredByTheIndexerAndReadAtLoad) {
+  const fs::path copy = folder().dir / "removal.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  RemovalOptions other;
+  other.stride = 3;
+  std::int64_t victim = 0;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    for (const ModelRecord& rec : rw.models()) {
+      const auto kinds = rw.blob_kinds(rec.id);
+      EXPECT_EQ(std::count(kinds.begin(), kinds.end(), std::string(kBlobRemoval)), 1) << rec.path;
+    }
+    // Model 0's stored signatures replaced by ones made with other options: load must use them.
+    victim = rw.models().front().id;
+    const auto samples = samples_from_bytes(*rw.get_blob(victim, kBlobSamples));
+    const auto segs = segment_labels_from_bytes(*rw.get_blob(victim, kBlobSegments));
+    ASSERT_TRUE(rw.add_blobs(victim, {{kBlobRemoval, removal_signatures(samples, segs.sample_segment, other).to_bytes()}}));
+  }
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  const SuggestionLibrary lib = SuggestionLibrary::load(store);
+  ASSERT_EQ(lib.size(), 6);
+  EXPECT_EQ(lib.without_removal(), 0);
+  int at = -1;
+  for (int i = 0; i < lib.size(); ++i)
+    if (lib.index().models()[static_cast<std::size_t>(i)].id == victim) at = i;
+  ASSERT_GE(at, 0);
+  for (int i = 0; i < lib.size(); ++i) {
+    const SuggestionModel& m = lib.model(i);
+    const RemovalSignatures direct = removal_signatures(m.samples, m.sample_segment, i == at ? other : RemovalOptions{});
+    ASSERT_EQ(direct.d3.size(), static_cast<std::size_t>(m.num_segments) + 1);
+    ASSERT_FALSE(direct.d3[0].empty());
+    const auto kept = lib.removal(i, direct.options);
+    ASSERT_TRUE(kept);
+    EXPECT_EQ(kept.get(), lib.removal(i, direct.options).get()) << "kept, not made again";
+    expect_same_signatures(*kept, direct);
+  }
+  // Model `at` holds the stored stride-3 signatures: the default options are made afresh each time.
+  const auto fresh1 = lib.removal(at, RemovalOptions{}), fresh2 = lib.removal(at, RemovalOptions{});
+  EXPECT_EQ(fresh1->options.stride, RemovalOptions{}.stride);
+  EXPECT_NE(fresh1.get(), fresh2.get());
+}
+
+TEST(SuggestionLibrary, RemovalSignaturesAreMadeOnceWhenTheLibraryLacksThem) {
+  const fs::path copy = folder().dir / "no_removal.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  {
+    // A library indexed before removal signatures existed.
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    EXPECT_EQ(rw.remove_blob_kind(kBlobRemoval), 6);
+  }
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  const SuggestionLibrary lib = SuggestionLibrary::load(store);
+  ASSERT_GE(lib.size(), 2);
+  EXPECT_EQ(lib.without_removal(), lib.size());
+  // Several threads ask for model 0 at once: made once, everyone gets the same handle.
+  std::vector<std::shared_ptr<const RemovalSignatures>> got(4);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t) threads.emplace_back([&, t] { got[t] = lib.removal(0, RemovalOptions{}); });
+  for (auto& t : threads) t.join();
+  const SuggestionModel& m0 = lib.model(0);
+  const RemovalSignatures direct = removal_signatures(m0.samples, m0.sample_segment);
+  for (const auto& g : got) {
+    ASSERT_TRUE(g);
+    EXPECT_EQ(g.get(), got[0].get());
+    expect_same_signatures(*g, direct);
+  }
+  // Other options: made again and not kept; the first options stay kept.
+  RemovalOptions other;
+  other.stride = 3;
+  EXPECT_NE(lib.removal(0, other).get(), lib.removal(0, other).get());
+  EXPECT_EQ(lib.removal(0, other)->options.stride, 3);
+  EXPECT_EQ(lib.removal(0, RemovalOptions{}).get(), got[0].get());
+}
+
+TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStoredData) {
+  const fs::path copy = folder().dir / "upgrade_removal.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  std::map<std::int64_t, std::vector<std::uint8_t>> local_before;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    EXPECT_EQ(rw.remove_blob_kind(kBlobRemoval), 6);
+    for (const ModelRecord& rec : rw.models()) local_before[rec.id] = *rw.get_blob(rec.id, kBlobLocal);
+  }
+  IndexOptions o;
+  o.threads = 2;
+  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  EXPECT_EQ(r.upgraded, 6);
+  EXPECT_EQ(r.added + r.updated + r.failed, 0);
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  for (const ModelRecord& rec : store.models()) {
+    const auto blob = store.get_blob(rec.id, kBlobRemoval);
+    ASSERT_TRUE(blob) << rec.path;
+    const RemovalSignatures got = RemovalSignatures::from_bytes(*blob);
+    const auto samples = samples_from_bytes(*store.get_blob(rec.id, kBlobSamples));
+    const auto segs = segment_labels_from_bytes(*store.get_blob(rec.id, kBlobSegments));
+    expect_same_signatures(got, removal_signatures(samples, segs.sample_segment));
+    EXPECT_EQ(*store.get_blob(rec.id, kBlobLocal), local_before[rec.id]) << "local signatures were not recomputed";
+  }
+  // A second run finds nothing to do.
+  EXPECT_EQ(index_library({folder().dir / "data"}, copy, o).unchanged, 6);
+}
+
+TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
+  const fs::path copy = folder().dir / "damaged_removal.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  std::string victim_path;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    const ModelRecord rec = rw.models().back();
+    victim_path = rec.path;
+    std::vector<std::uint8_t> blob = *rw.get_blob(rec.id, kBlobRemoval);
+    blob.resize(blob.size() / 2);  // truncated
+    ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobRemoval, blob}}));
+  }
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  try {
+    (void)SuggestionLibrary::load(store);
+    ADD_FAILURE() << "load accepted a damaged removal blob";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("removal"), std::string::npos) << e.what();
+  }
 }
