@@ -101,7 +101,12 @@ struct SuggestOptions {
   // the 60 D3-nearest models (tests whose class no walked model had: 21 -> 17); 0.750 / 0.863
   // / 0.697 with 1 lifting the whole library (retrieval misses 11). The first 100 of them:
   // 0.63 / 0.76 / 0.700 off, 0.68 / 0.79 / 0.696 with the 60 nearest, 0.67 / 0.81 / 0.699 with
-  // the whole library. Median query 0.52 -> 0.50-0.56 s, unchanged by the whole-library lift.
+  // the whole library. All 1056 tests, 60 nearest -> whole library: 0.755 / 0.860 / 0.707 ->
+  // 0.763 / 0.874 / 0.712, retrieval misses 46 -> 27 (Octopus hit@12 0 -> 0.81). Weight, whole
+  // library, 300 tests: 0.5: 0.757 / 0.870 / 0.691; 1: 0.750 / 0.863 / 0.697; 2: 0.67 / 0.823 /
+  // 0.768 (more models of other classes walked: same-class share of the page 54% -> 43%).
+  // The lift itself costs ~2 ms per query; median query 0.54 -> 0.59-0.61 s on the 100 tests
+  // (more distinct models walked, so more first reads of local signatures in one run).
   float partial_weight = 1.0f;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
