@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli_util.h"
+#include "library/store.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -156,6 +157,7 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   const fs::path out = dir / "out";
   r = run_inspire("suggest " + query.string() + " --library " + lib.string() + " --out " + out.string() + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("lack stored removal signatures"), std::string::npos) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_TRUE(j.contains("suggestions"));
   ASSERT_FALSE(j["suggestions"].empty()) << r.out;
@@ -168,6 +170,24 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   r = run_inspire("segment " + (out / first["file"].get<std::string>()).string() + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["faces"].get<std::size_t>(), first["faces"].get<std::size_t>());
+
+  // A library indexed before removal signatures existed: the same page, with a note saying how
+  // to make it faster; `inspire index` adds them without re-analysing, and the note is gone.
+  const fs::path old_lib = dir / "old.inspire";
+  fs::copy_file(lib, old_lib);
+  EXPECT_GT(inspire::LibraryStore::open(old_lib, inspire::OpenMode::kReadWrite).remove_blob_kind("removal"), 0);
+  r = run_inspire("suggest " + query.string() + " --library " + old_lib.string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("lack stored removal signatures"), std::string::npos) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["suggestions"].size(), j["suggestions"].size());
+  r = run_inspire("index " + (dir / "lib").string() + " --library " + old_lib.string() + " --samples 1500 -q --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto up = nlohmann::json::parse(r.out);
+  EXPECT_GT(up["upgraded"].get<int>(), 0) << r.out;
+  EXPECT_EQ(up["added"].get<int>() + up["updated"].get<int>() + up["unchanged"].get<int>() + up["failed"].get<int>(), 0) << r.out;
+  r = run_inspire("suggest " + query.string() + " --library " + old_lib.string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("lack stored removal signatures"), std::string::npos) << r.err;
 
   // Feedback with an id that does not exist, and a malformed id.
   EXPECT_TRUE(one_line_error(run_inspire("suggest " + query.string() + " --library " + lib.string() + " --more-like 9999.0")));
