@@ -109,6 +109,7 @@ BuiltLibrary analyze_folder(const std::vector<fs::path>& files, const Suggestion
     sm.local = std::move(a.local);
     sm.face_segment = a.segments.face_segment;
     sm.sample_segment = a.segments.sample_segment;
+    if (!a.removal.d3.empty()) sm.removal = std::make_shared<const RemovalSignatures>(std::move(a.removal));
     finish_segment_stats(sm);
     sms.push_back(std::move(sm));
     secs += a.seconds;

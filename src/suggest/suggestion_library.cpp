@@ -40,6 +40,10 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
   const auto n = models_.size();
   removal_ = std::make_unique<Removal>(
       Removal{std::make_unique<std::once_flag[]>(n), std::vector<std::shared_ptr<const RemovalSignatures>>(n)});
+  for (std::size_t k = 0; k < n; ++k) {
+    removal_->kept[k] = std::move(models_[k].removal);  // the model's field is null from here on
+    without_removal_ += removal_->kept[k] == nullptr;
+  }
 }
 
 std::shared_ptr<const RemovalSignatures> SuggestionLibrary::removal(int i, const RemovalOptions& options) const {
@@ -96,7 +100,6 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
   });
   std::vector<SuggestionModel> models;
   models.reserve(static_cast<std::size_t>(index.size()));
-  std::vector<std::shared_ptr<const RemovalSignatures>> removal;  // per model, read from the store (null: none)
   for (const ModelRecord& rec : index.models()) {
     const auto samples = store.get_blob(rec.id, kBlobSamples);
     const auto segs = store.get_blob(rec.id, kBlobSegments);
@@ -119,22 +122,18 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
     if (const auto blob = store.get_blob(rec.id, kBlobRemoval)) {
       try {
         RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
-        if (r.d3.size() == static_cast<std::size_t>(m.num_segments) + 1)  // else stale: made again on first use
-          removal.push_back(std::make_shared<const RemovalSignatures>(std::move(r)));
-        else
-          removal.emplace_back();
+        int sample_segments = 0;  // removal_signatures' count (faces carry the samples' segments)
+        for (int s : m.sample_segment) sample_segments = std::max(sample_segments, s + 1);
+        if (r.d3.size() == static_cast<std::size_t>(sample_segments) + 1)  // else stale: made again on first use
+          m.removal = std::make_shared<const RemovalSignatures>(std::move(r));
       } catch (const InputError& e) {
         throw InputError(store.path().string() + ": model " + rec.path + ": damaged removal signatures (" + e.what() +
                          "; re-index with --force)");
       }
-    } else {
-      removal.emplace_back();
     }
     models.push_back(std::move(m));
   }
   SuggestionLibrary lib(std::move(index), std::move(models));
-  lib.without_removal_ = static_cast<int>(std::count(removal.begin(), removal.end(), nullptr));
-  lib.removal_->kept = std::move(removal);
   lib.skipped_ = skipped;
   if (options.lazy_local) {
     lib.lazy_ = std::make_unique<Lazy>(Lazy{LibraryStore::open(store.path(), OpenMode::kReadOnly),

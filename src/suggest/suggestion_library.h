@@ -26,6 +26,9 @@ struct SuggestionModel {
   std::vector<int> sample_segment;    // N segment labels of the samples
   int num_segments = 0;
   std::vector<float> segment_share;   // per segment: share of the model's surface (sample share)
+  std::shared_ptr<const RemovalSignatures> removal;  // analyzed or stored removal signatures
+                                      // (library/removal_d3.h; null: made on first use); the
+                                      // library takes them over: use SuggestionLibrary::removal
 };
 
 struct SuggestionLibraryOptions {
@@ -58,7 +61,7 @@ class SuggestionLibrary {
   const LocalSignatures& local(int i) const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
-  // Models whose removal signatures the library file lacks (indexed before they existed): each
+  // Models given without removal signatures (a library file indexed before they existed): each
   // costs about 8 ms on the first query; `inspire index` on the library adds them.
   int without_removal() const { return without_removal_; }
   // The removal signatures of model i made with `options` (library/removal_d3.h; the removal

@@ -48,6 +48,8 @@ Built build_library(const std::vector<std::string>& classes, int count) {
       sm.local = a.local;
       sm.face_segment = a.segments.face_segment;
       sm.sample_segment = a.segments.sample_segment;
+      // The analysis's removal signatures, except for the first model (made on first use).
+      if (records.size() > 1) sm.removal = std::make_shared<const RemovalSignatures>(a.removal);
       finish_segment_stats(sm);
       models.push_back(std::move(sm));
       b.meshes.push_back(std::move(m));
@@ -246,6 +248,28 @@ TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirstFromThe
   const SuggestResult one = suggest(prepared, *b.library, o);
   ASSERT_EQ(one.models.size(), 1u);
   EXPECT_EQ(one.models[0].model_index, best);
+}
+
+TEST(SuggestionLibrary, InMemoryModelsBringTheirRemovalSignatures) {
+  const Built& b = library();
+  const SuggestionLibrary& lib = *b.library;
+  ASSERT_GE(lib.size(), 2);
+  EXPECT_EQ(lib.without_removal(), 1);  // only model 0 came without them
+  for (int i : {0, 1}) {
+    const SuggestionModel& m = lib.model(i);
+    EXPECT_FALSE(m.removal) << "taken over by the library";
+    const auto kept = lib.removal(i, RemovalOptions{});
+    ASSERT_TRUE(kept);
+    EXPECT_EQ(kept.get(), lib.removal(i, RemovalOptions{}).get());
+    const RemovalSignatures direct = removal_signatures(m.samples, m.sample_segment);
+    ASSERT_EQ(kept->d3.size(), direct.d3.size());
+    for (std::size_t k = 0; k < direct.d3.size(); ++k) {
+      ASSERT_EQ(kept->d3[k].empty(), direct.d3[k].empty()) << k;
+      if (!direct.d3[k].empty()) {
+        EXPECT_FLOAT_EQ(signature_similarity(kept->d3[k], direct.d3[k]), 1.0f) << k;
+      }
+    }
+  }
 }
 
 TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
