@@ -106,39 +106,32 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
   tbb::parallel_for(std::size_t{0}, jobs.size(), [&](std::size_t i) {
     const Job& job = jobs[i];
     try {
-      if (job.removal_only) {
-        // A library indexed before removal signatures existed: they come from the stored
-        // samples and segments alone (about 8 ms per model).
+      if (job.upgrade_id > 0) {
+        // An unchanged model of an older library: only the kinds it lacks are made, from its
+        // stored samples; the signatures already stored are not recomputed.
         const auto t_up = std::chrono::steady_clock::now();
         const auto samples = store.get_blob(job.upgrade_id, kBlobSamples);
-        const auto segments = store.get_blob(job.upgrade_id, kBlobSegments);
-        if (!samples || !segments) throw InputError(job.path.string() + ": stored samples or segments are missing; re-index with --force");
-        const RemovalSignatures r = removal_signatures(samples_from_bytes(*samples),
-                                                       segment_labels_from_bytes(*segments).sample_segment, per_shape.removal);
-        store.add_blobs(job.upgrade_id, {{kBlobRemoval, r.to_bytes()}});
-        std::lock_guard<std::mutex> lock(mu);
-        ++result.upgraded;
-        cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();
-        ++analyzed;
-        const std::size_t d = ++done;
-        if (progress) progress(d, total);
-        return;
-      }
-      if (job.upgrade_id > 0) {
-        // An old library: add segments and local signatures from the stored samples; the
-        // signatures already stored are not recomputed.
-        const auto t_up = std::chrono::steady_clock::now();
-        ShapeAnalysis a;
-        a.mesh = load_mesh(job.path).mesh;
-        const auto rec = store.find_by_id(job.upgrade_id);
-        apply_transform(a.mesh, rec->transform);
-        const auto blob = store.get_blob(job.upgrade_id, kBlobSamples);
-        if (!blob) throw InputError(job.path.string() + ": stored samples are missing; re-index with --force");
-        a.samples = samples_from_bytes(*blob);
-        run_library_stages(a, per_shape);
-        store.add_blobs(job.upgrade_id, {{kBlobLocal, a.local.to_bytes()},
-                                         {kBlobSegments, segment_labels_to_bytes(a.segments)},
-                                         {kBlobRemoval, a.removal.to_bytes()}});
+        if (!samples) throw InputError(job.path.string() + ": stored samples are missing; re-index with --force");
+        BlobMap add;
+        if (job.removal_only) {
+          // Only the removal signatures: from the samples and segments alone (about 8 ms).
+          const auto segments = store.get_blob(job.upgrade_id, kBlobSegments);
+          if (!segments) throw InputError(job.path.string() + ": stored segments are missing; re-index with --force");
+          add[kBlobRemoval] = removal_signatures(samples_from_bytes(*samples), segment_labels_from_bytes(*segments).sample_segment,
+                                                 per_shape.removal)
+                                  .to_bytes();
+        } else {
+          // Segments, local and removal signatures: the library stages on the mesh.
+          ShapeAnalysis a;
+          a.mesh = load_mesh(job.path).mesh;
+          apply_transform(a.mesh, store.find_by_id(job.upgrade_id)->transform);
+          a.samples = samples_from_bytes(*samples);
+          run_library_stages(a, per_shape);
+          add = {{kBlobLocal, a.local.to_bytes()},
+                 {kBlobSegments, segment_labels_to_bytes(a.segments)},
+                 {kBlobRemoval, a.removal.to_bytes()}};
+        }
+        store.add_blobs(job.upgrade_id, add);
         std::lock_guard<std::mutex> lock(mu);
         ++result.upgraded;
         cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();
