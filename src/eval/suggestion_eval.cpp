@@ -316,7 +316,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
           segs.push_back({{"segment", sc.segment}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
                           {"score", sc.score}, {"relative", sc.relative},
                           {"share", library.model(mr.model_index).segment_share[static_cast<std::size_t>(sc.segment)]}});
-        examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"segments", segs}});
+        examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"repeats", mr.repeats}, {"segments", segs}});
       }
       res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},
                            {"miss", miss}, {"models_examined", r.models.size()}, {"same_class_models", same_class},

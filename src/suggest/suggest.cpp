@@ -339,12 +339,17 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       std::vector<Suggestion> fresh;
       for (Candidate& c : w.cands) {
         if (static_cast<int>(fresh.size()) >= o.max_per_model) break;
-        // Duplicates of earlier suggestions (this model's or earlier models') are dropped.
-        bool dup = max_similarity(c.signature, fb.disliked) >= o.duplicate_similarity;
+        // Duplicates of earlier suggestions (this model's or earlier models') are dropped; a
+        // model whose most novel candidate is one gives nothing (skip_repeating_models).
+        const Suggestion* repeated = nullptr;
         for (const auto* list : {&result.suggestions, &fresh})
           for (const Suggestion& e : *list)
-            dup = dup || signature_similarity(c.signature, e.signature) >= o.duplicate_similarity;
-        if (dup) continue;
+            if (!repeated && signature_similarity(c.signature, e.signature) >= o.duplicate_similarity) repeated = &e;
+        if (repeated && o.skip_repeating_models && &c == &w.cands.front()) {
+          report.repeats = repeated->id;
+          break;
+        }
+        if (repeated || max_similarity(c.signature, fb.disliked) >= o.duplicate_similarity) continue;
         Suggestion sg;
         sg.signature = std::move(c.signature);
         sg.model_index = mi;

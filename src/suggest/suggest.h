@@ -71,6 +71,17 @@ struct SuggestOptions {
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
   float duplicate_similarity = 0.9f;  // segment signatures at least this similar are duplicates
+  // A model whose most novel candidate duplicates an earlier suggestion gives nothing and does
+  // not count towards `models` (not in the paper, which only drops the duplicate and goes on
+  // with that model's next candidate). Such a model agrees with the page; its weaker candidates
+  // are mostly parts the query has: among same-class models on LPSB whose best candidate was
+  // dropped as a duplicate, that candidate was the cut part in 33 of 37 cases. Measured on LPSB
+  // part completion (304 models, defaults otherwise), hit@4 / hit@12 / novelty@12: 300 tests
+  // 0.750 / 0.863 / 0.697 off, 0.750 / 0.863 / 0.719 on; 100 tests 0.67 / 0.81 / 0.699 off,
+  // 0.67 / 0.81 / 0.717 on. Skipping models whose best candidate is merely similar (0.8) to an
+  // earlier suggestion: 100 tests 0.66 / 0.78 / 0.737 (hits lost). Demoting such a model's
+  // suggestions a round instead of skipping it: no change (0.699).
+  bool skip_repeating_models = true;
   std::vector<std::string> more_like;   // suggestion ids: prefer suggestions similar to these
   std::vector<std::string> fewer_like;  // suggestion ids: suppress suggestions similar to these
   float feedback_weight = 1.0f;     // strength of more_like / fewer_like on the ranking
@@ -146,6 +157,9 @@ struct SuggestModelReport {
   // the best-matched segment's mean: why the model gave what it gave (diagnostics).
   std::vector<SegmentScore> segment_scores;
   float top = 0;
+  // Id of the earlier suggestion that its most novel candidate duplicates, when it gave nothing
+  // for that reason (SuggestOptions::skip_repeating_models); else empty.
+  std::string repeats;
 };
 
 struct SuggestResult {

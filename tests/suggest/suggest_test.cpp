@@ -309,6 +309,51 @@ TEST(Suggest, FeedbackChangesTheRanking) {
   for (const Suggestion& s : rf.suggestions) EXPECT_NE(s.id, base.suggestions.front().id);
 }
 
+TEST(Suggest, AModelWhoseBestCandidateRepeatsAnEarlierSuggestionGivesNothing) {
+  // The first chair twice: the copy's most novel candidate is the first copy's, so the copy
+  // gives nothing (and says which suggestion it repeats) unless skip_repeating_models is off,
+  // when it goes on to its next candidates as the paper's duplicate test alone would.
+  const Built& b = library();
+  const int chair = 3;  // Airplane x3, then Chair x3
+  std::vector<ModelRecord> records;
+  std::vector<Signature> d3, d2;
+  std::vector<SuggestionModel> models;
+  for (int k = 0; k < 2; ++k) {
+    ModelRecord rec = b.library->index().models()[chair];
+    rec.id = k + 1;
+    records.push_back(rec);
+    d3.push_back(b.library->index().d3(chair));
+    d2.push_back(b.library->index().d2(chair));
+    models.push_back(b.library->model(chair));
+  }
+  const SuggestionLibrary twice(LibraryIndex::from_signatures(records, d3, d2), std::move(models));
+  AnalyzeOptions ao;
+  ao.sampling.count = 2000;
+  SuggestOptions on;
+  on.models = 2;
+  on.lambda = 1.0f;
+  on.max_per_model = 1;  // the copy's next candidate is then not a duplicate of the page
+  SuggestOptions off = on;
+  off.skip_repeating_models = false;
+  const SuggestQuery q = prepare_query(analyze_mesh(without_label(b.meshes[chair], b.labels[chair], "leg"), ao), on);
+  const SuggestResult r_on = suggest(q, twice, on), r_off = suggest(q, twice, off);
+  ASSERT_EQ(r_on.models.size(), 2u);
+  ASSERT_EQ(r_on.suggestions.size(), 1u);
+  EXPECT_EQ(r_on.models[0].suggestions, 1);
+  EXPECT_TRUE(r_on.models[0].repeats.empty());
+  EXPECT_EQ(r_on.models[1].suggestions, 0);
+  EXPECT_EQ(r_on.models[1].repeats, r_on.suggestions[0].id);
+  // Off: the copy's report repeats nothing, and it gives its second candidate when it has one.
+  ASSERT_EQ(r_off.models.size(), 2u);
+  EXPECT_TRUE(r_off.models[1].repeats.empty());
+  int below = 0;
+  for (const SegmentScore& sc : r_off.models[1].segment_scores) below += sc.relative < off.relative_threshold;
+  ASSERT_GE(below, 2) << "the chair without its legs should have more than one candidate";
+  EXPECT_EQ(r_off.models[1].suggestions, 1);
+  ASSERT_EQ(r_off.suggestions.size(), 2u);
+  EXPECT_NE(r_off.suggestions[0].segment, r_off.suggestions[1].segment);
+}
+
 TEST(Suggest, BadIdsAndEmptyLibrary) {
   const Built& b = library();
   EXPECT_THROW(parse_suggestion_id("nonsense", *b.library), InputError);
