@@ -42,10 +42,12 @@ TEST(SuggestionEval, PartCompletionFloorOnAnLpsbSubset) {
   EXPECT_LE(r.hit_at_4, r.hit_at_12);
   EXPECT_GT(r.mean_suggestions, 0.0);
   EXPECT_GT(r.purity, 0.6);
-  // Measured 2026-12-14 with the defaults: hit@12 0.583 (14 of 24), hit@4 0.458, novelty@12
-  // 0.80, purity 0.92. The floor is 9 of 24, well below that.
-  constexpr double kFloor = 0.35;
-  EXPECT_GE(r.hit_at_12, kFloor) << to_json(r).dump();
+  // Measured with the defaults: 2026-12-14 hit@12 0.583 (14 of 24), hit@4 0.458, novelty@12
+  // 0.80, purity 0.92; 2026-12-18 hit@12 0.708 (17 of 24), hit@4 0.583 (14 of 24), novelty@12
+  // 0.833. The floors are well below that.
+  EXPECT_GE(r.hit_at_12, 0.5) << to_json(r).dump();    // 12 of 24
+  EXPECT_GE(r.hit_at_4, 0.375) << to_json(r).dump();   // 9 of 24
+  EXPECT_GE(r.novelty_at_12, 0.7) << to_json(r).dump();
   std::printf("part completion on the subset: %s\n", to_json(r).dump().c_str());
 }
 
