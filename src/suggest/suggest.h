@@ -25,7 +25,12 @@ struct SuggestOptions {
   // novelty@12 0.54 / 0.65 / 0.67; lambda 0.3 0.46 / 0.60 / 0.71; lambda 1 with one suggestion
   // per model 0.49 / 0.66 / 0.63;
   // the paper's 0.3 over a 60-model pool with the old ranking 0.23 / 0.47 / 0.78.
-  float lambda = 0.7f;
+  // With the current defaults (partial retrieval, skip_repeating_models), 300 tests: 0.7 gives
+  // 0.750 / 0.863 / 0.719, 0.6 gives 0.713 / 0.863 / 0.737; 100 tests: 0.8 0.67 / 0.80 / 0.709,
+  // 0.7 0.67 / 0.81 / 0.717, 0.6 0.65 / 0.83 / 0.737, 0.5 0.64 / 0.79 / 0.751. 0.6: more
+  // diverse pages at about the same hit@12, hit@4 well above its 0.6 target. All 1056 tests:
+  // 0.7 0.764 / 0.874 / 0.730, 0.6 0.726 / 0.869 / 0.747.
+  float lambda = 0.6f;
   // A segment is a suggestion when its mean correspondence score is below
   // relative_threshold times the mean score of the model's best-matched segment. The paper
   // says only "below a threshold"; scores differ in level from model to model (a model of
@@ -80,7 +85,12 @@ struct SuggestOptions {
   // 0.750 / 0.863 / 0.697 off, 0.750 / 0.863 / 0.719 on; 100 tests 0.67 / 0.81 / 0.699 off,
   // 0.67 / 0.81 / 0.717 on. Skipping models whose best candidate is merely similar (0.8) to an
   // earlier suggestion: 100 tests 0.66 / 0.78 / 0.737 (hits lost). Demoting such a model's
-  // suggestions a round instead of skipping it: no change (0.699).
+  // suggestions a round instead of skipping it: no change (0.699). Also tried: skipping models
+  // whose most novel candidate has a negative removal gain (the model without it looks less
+  // like the query): 300 tests 0.730 / 0.853 / 0.741, novelty bought with hits (also with that
+  // rule limited to models with many candidates or a high best mean); dropping candidates
+  // whose segment D3 is within 0.8 of a segment of the (segmented) query: 100 tests 0.67 / 0.82
+  // / 0.722, no better, and segmenting the query doubles its time.
   bool skip_repeating_models = true;
   std::vector<std::string> more_like;   // suggestion ids: prefer suggestions similar to these
   std::vector<std::string> fewer_like;  // suggestion ids: suppress suggestions similar to these
