@@ -42,6 +42,22 @@ std::vector<fs::path> collect_mesh_files(const std::vector<fs::path>& inputs) {
   return files;
 }
 
+namespace {
+
+// Whether model `id`'s stored removal signatures are readable and were made with `wanted`; an
+// unreadable blob or one of other options is made again from the stored samples and segments.
+bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOptions& wanted) {
+  const auto blob = store.get_blob(id, kBlobRemoval);
+  if (!blob) return false;
+  try {
+    return RemovalSignatures::from_bytes(*blob).options == wanted;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+}  // namespace
+
 IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& library, const IndexOptions& options,
                           const ProgressFn& progress, const std::function<void(const IndexFileError&)>& on_error) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -84,7 +100,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
       const auto kinds = store.blob_kinds(rec->id);
       auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
       const bool stages = has(kBlobSegments) && has(kBlobLocal);
-      if (!options.analyze.library_stages || (stages && has(kBlobRemoval))) {
+      if (!options.analyze.library_stages || (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal))) {
         ++result.unchanged;
         continue;
       }

@@ -128,7 +128,7 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
           m.removal = std::make_shared<const RemovalSignatures>(std::move(r));
       } catch (const InputError& e) {
         throw InputError(store.path().string() + ": model " + rec.path + ": damaged removal signatures (" + e.what() +
-                         "; re-index with --force)");
+                         "; `inspire index` on the library makes them again)");
       }
     }
     models.push_back(std::move(m));

@@ -255,4 +255,42 @@ TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
     EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("removal"), std::string::npos) << e.what();
   }
+  // Indexing the library again makes that model's signatures anew (no --force needed), and
+  // the library loads.
+  IndexOptions o;
+  o.threads = 2;
+  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  EXPECT_EQ(r.upgraded, 1);
+  EXPECT_EQ(r.unchanged, 5);
+  const LibraryStore repaired = LibraryStore::open(copy, OpenMode::kReadOnly);
+  const SuggestionLibrary lib = SuggestionLibrary::load(repaired);
+  EXPECT_EQ(lib.without_removal(), 0);
+}
+
+TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfOtherOptions) {
+  // A model whose stored removal signatures were made with other options (an older default)
+  // gets them made again with the current ones; the others are left alone.
+  const fs::path copy = folder().dir / "other_removal.inspire";
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  std::int64_t victim = 0;
+  std::vector<std::uint8_t> untouched_before;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    victim = rw.models().front().id;
+    const auto samples = samples_from_bytes(*rw.get_blob(victim, kBlobSamples));
+    const auto segs = segment_labels_from_bytes(*rw.get_blob(victim, kBlobSegments));
+    RemovalOptions other;
+    other.stride = 3;
+    ASSERT_TRUE(rw.add_blobs(victim, {{kBlobRemoval, removal_signatures(samples, segs.sample_segment, other).to_bytes()}}));
+    untouched_before = *rw.get_blob(rw.models().back().id, kBlobRemoval);
+  }
+  IndexOptions o;
+  o.threads = 2;
+  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  EXPECT_EQ(r.upgraded, 1);
+  EXPECT_EQ(r.unchanged, 5);
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  EXPECT_EQ(RemovalSignatures::from_bytes(*store.get_blob(victim, kBlobRemoval)).options, RemovalOptions{});
+  EXPECT_EQ(*store.get_blob(store.models().back().id, kBlobRemoval), untouched_before);
+  EXPECT_EQ(index_library({folder().dir / "data"}, copy, o).unchanged, 6);
 }
