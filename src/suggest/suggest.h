@@ -47,7 +47,11 @@ struct SuggestOptions {
   // 16; 0.57 / 0.74 / 0.677 with 64 (nearly hard ownership). Also tried and dropped:
   // subtracting each sample's mean correspondence to 32 query samples (0.53 / 0.67 / 0.654),
   // re-ordering each model's suggestions by their look-alikes among the other models'
-  // candidates (no better).
+  // candidates (no better). Share of same-class models (100 tests, 580) whose first candidate is
+  // the cut part, 50.9% with the defaults: segment means of each sample's best SDF-distance-only
+  // or spin-only match 38% / 32% alone, at most 51.6% as a factor; the presence of each
+  // sample in an entropic semi-relaxed transport of the query onto the model over the 24
+  // candidates per sample (query side exact) 47.8% alone, at most 51.7% as a factor.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
