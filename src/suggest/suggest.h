@@ -101,9 +101,14 @@ struct SuggestOptions {
   float feedback_weight = 1.0f;     // strength of more_like / fewer_like on the ranking
   std::int64_t exclude_model = -1;  // leave this library model out (evaluation)
   // Retrieved models MMR may reorder (0: max_models_scanned); the rest follow by similarity.
-  // 24 (twice a page of models) keeps the walk among the relevant head of the ranking: with
-  // lambda 0.3 and the old ranking, pool 60 -> 24 took hit@12 0.47 -> 0.54 (LPSB, 100 tests).
-  int pool = 24;
+  // A small pool keeps the walk among the relevant head of the ranking: with lambda 0.3 and the
+  // old ranking, pool 60 -> 24 took hit@12 0.47 -> 0.54 (LPSB, 100 tests). With the current
+  // defaults (lambda 0.6, partial retrieval, skip_repeating_models), hit@4 / hit@12 /
+  // novelty@12 on 100 tests: pool 16 0.66 / 0.83 / 0.711, 24 0.65 / 0.83 / 0.737, 36 0.65 /
+  // 0.82 / 0.759, 48 0.65 / 0.80 / 0.771; 300 tests: 24 0.713 / 0.863 / 0.737, 36 0.713 / 0.860
+  // / 0.753; all 1056 tests: 24 0.726 / 0.869 / 0.747, 36 0.720 / 0.865 / 0.763. 36 (three
+  // pages of models): more diverse pages at about the same hit@12; 48 starts to cost it.
+  int pool = 36;
   // How the page is ordered: 0 novelty x retrieval similarity (the first version); 1 walk
   // order, then novelty within a model; 2 novelty discounted by walk position; 3 round robin:
   // every model's most novel suggestion in walk order, then every model's second, ... (default:
