@@ -49,6 +49,20 @@ const Folder& folder() {
   return f;
 }
 
+// A copy of the fixture's library under `name`, to damage or upgrade.
+fs::path library_copy(const std::string& name) {
+  const fs::path copy = folder().dir / name;
+  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  return copy;
+}
+
+// `inspire index` of the fixture's folder into `library` (2 threads).
+IndexResult reindex(const fs::path& library) {
+  IndexOptions o;
+  o.threads = 2;
+  return index_library({folder().dir / "data"}, library, o);
+}
+
 SuggestionLibraryOptions eager() {
   SuggestionLibraryOptions o;
   o.lazy_local = false;
@@ -89,8 +103,7 @@ TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSugges
 }
 
 TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
-  const fs::path copy = folder().dir / "damaged.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("damaged.inspire");
   std::int64_t victim = 0;
   std::string victim_path;
   {
@@ -134,8 +147,7 @@ void expect_same_signatures(const RemovalSignatures& a, const RemovalSignatures&
 }  // namespace
 
 TEST(SuggestionLibrary, RemovalSignaturesAreStoredByTheIndexerAndReadAtLoad) {
-  const fs::path copy = folder().dir / "removal.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("removal.inspire");
   RemovalOptions other;
   other.stride = 3;
   std::int64_t victim = 0;
@@ -176,8 +188,7 @@ TEST(SuggestionLibrary, RemovalSignaturesAreStoredByTheIndexerAndReadAtLoad) {
 }
 
 TEST(SuggestionLibrary, RemovalSignaturesAreMadeOnceWhenTheLibraryLacksThem) {
-  const fs::path copy = folder().dir / "no_removal.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("no_removal.inspire");
   {
     // A library indexed before removal signatures existed.
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
@@ -208,17 +219,14 @@ TEST(SuggestionLibrary, RemovalSignaturesAreMadeOnceWhenTheLibraryLacksThem) {
 }
 
 TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStoredData) {
-  const fs::path copy = folder().dir / "upgrade_removal.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("upgrade_removal.inspire");
   std::map<std::int64_t, std::vector<std::uint8_t>> local_before;
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
     EXPECT_EQ(rw.remove_blob_kind(kBlobRemoval), 6);
     for (const ModelRecord& rec : rw.models()) local_before[rec.id] = *rw.get_blob(rec.id, kBlobLocal);
   }
-  IndexOptions o;
-  o.threads = 2;
-  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  const IndexResult r = reindex(copy);
   EXPECT_EQ(r.upgraded, 6);
   EXPECT_EQ(r.added + r.updated + r.failed, 0);
   const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
@@ -232,12 +240,11 @@ TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStor
     EXPECT_EQ(*store.get_blob(rec.id, kBlobLocal), local_before[rec.id]) << "local signatures were not recomputed";
   }
   // A second run finds nothing to do.
-  EXPECT_EQ(index_library({folder().dir / "data"}, copy, o).unchanged, 6);
+  EXPECT_EQ(reindex(copy).unchanged, 6);
 }
 
 TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
-  const fs::path copy = folder().dir / "damaged_removal.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("damaged_removal.inspire");
   std::string victim_path;
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
@@ -257,9 +264,7 @@ TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
   }
   // Indexing the library again makes that model's signatures anew (no --force needed), and
   // the library loads.
-  IndexOptions o;
-  o.threads = 2;
-  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  const IndexResult r = reindex(copy);
   EXPECT_EQ(r.upgraded, 1);
   EXPECT_EQ(r.unchanged, 5);
   const LibraryStore repaired = LibraryStore::open(copy, OpenMode::kReadOnly);
@@ -270,8 +275,7 @@ TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
 TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfOtherOptions) {
   // A model whose stored removal signatures were made with other options (an older default)
   // gets them made again with the current ones; the others are left alone.
-  const fs::path copy = folder().dir / "other_removal.inspire";
-  fs::copy_file(folder().dir / "lib.inspire", copy, fs::copy_options::overwrite_existing);
+  const fs::path copy = library_copy("other_removal.inspire");
   std::int64_t victim = 0;
   std::vector<std::uint8_t> untouched_before;
   {
@@ -284,13 +288,11 @@ TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfOtherOptions) {
     ASSERT_TRUE(rw.add_blobs(victim, {{kBlobRemoval, removal_signatures(samples, segs.sample_segment, other).to_bytes()}}));
     untouched_before = *rw.get_blob(rw.models().back().id, kBlobRemoval);
   }
-  IndexOptions o;
-  o.threads = 2;
-  const IndexResult r = index_library({folder().dir / "data"}, copy, o);
+  const IndexResult r = reindex(copy);
   EXPECT_EQ(r.upgraded, 1);
   EXPECT_EQ(r.unchanged, 5);
   const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
   EXPECT_EQ(RemovalSignatures::from_bytes(*store.get_blob(victim, kBlobRemoval)).options, RemovalOptions{});
   EXPECT_EQ(*store.get_blob(store.models().back().id, kBlobRemoval), untouched_before);
-  EXPECT_EQ(index_library({folder().dir / "data"}, copy, o).unchanged, 6);
+  EXPECT_EQ(reindex(copy).unchanged, 6);
 }
