@@ -44,13 +44,17 @@ std::vector<fs::path> collect_mesh_files(const std::vector<fs::path>& inputs) {
 
 namespace {
 
-// Whether model `id`'s stored removal signatures are readable and were made with `wanted`; an
-// unreadable blob or one of other options is made again from the stored samples and segments.
+// Whether model `id`'s stored removal signatures are readable, were made with `wanted` and fit
+// its stored segments (RemovalSignatures::fits, as SuggestionLibrary::load takes them); an
+// unreadable blob, one of other options or of another segmentation is made again from the
+// stored samples and segments (damaged segments make that fail, naming the problem).
 bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOptions& wanted) {
   const auto blob = store.get_blob(id, kBlobRemoval);
-  if (!blob) return false;
+  const auto segments = store.get_blob(id, kBlobSegments);
+  if (!blob || !segments) return false;
   try {
-    return RemovalSignatures::from_bytes(*blob).options == wanted;
+    const RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
+    return r.options == wanted && r.fits(segment_labels_from_bytes(*segments).sample_segment);
   } catch (const InputError&) {
     return false;
   }

@@ -89,12 +89,25 @@ Signature removal_d3(const SampleSet& samples, int stride, const std::vector<int
   return d3_signature(sample_subset(samples, idx), o);
 }
 
+namespace {
+
+int segment_count(const std::vector<int>& sample_segment) {
+  int segments = 0;
+  for (int s : sample_segment) segments = std::max(segments, s + 1);
+  return segments;
+}
+
+}  // namespace
+
+bool RemovalSignatures::fits(const std::vector<int>& sample_segment) const {
+  return d3.size() == static_cast<std::size_t>(segment_count(sample_segment)) + 1;
+}
+
 RemovalSignatures removal_signatures(const SampleSet& samples, const std::vector<int>& sample_segment,
                                      const RemovalOptions& options) {
   RemovalSignatures r;
   r.options = options;
-  int segments = 0;
-  for (int s : sample_segment) segments = std::max(segments, s + 1);
+  const int segments = segment_count(sample_segment);
   r.d3.resize(static_cast<std::size_t>(segments) + 1);
   if (static_cast<int>(sample_segment.size()) != samples.size()) return r;
   r.d3[0] = removal_d3(samples, options.stride);

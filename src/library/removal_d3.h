@@ -31,6 +31,9 @@ struct RemovalSignatures {
   std::vector<std::uint8_t> to_bytes() const;
   // Throws InputError naming the problem for a truncated, corrupted or wrong-version blob.
   static RemovalSignatures from_bytes(const std::vector<std::uint8_t>& bytes);
+  // Whether they have one entry per segment of `sample_segment` (plus the whole model), as
+  // removal_signatures makes them for it: else they belong to another segmentation (stale).
+  bool fits(const std::vector<int>& sample_segment) const;
 };
 
 // The D3 (default D3Options, one thread) of every stride-th sample of `samples`, leaving out

@@ -122,9 +122,7 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
     if (const auto blob = store.get_blob(rec.id, kBlobRemoval)) {
       try {
         RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
-        int sample_segments = 0;  // removal_signatures' count (faces carry the samples' segments)
-        for (int s : m.sample_segment) sample_segments = std::max(sample_segments, s + 1);
-        if (r.d3.size() == static_cast<std::size_t>(sample_segments) + 1)  // else stale: made again on first use
+        if (r.fits(m.sample_segment))  // else stale (`inspire index` remakes it): made again on first use
           m.removal = std::make_shared<const RemovalSignatures>(std::move(r));
       } catch (const InputError& e) {
         throw InputError(store.path().string() + ": model " + rec.path + ": damaged removal signatures (" + e.what() +

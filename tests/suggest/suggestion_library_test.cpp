@@ -296,3 +296,33 @@ TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfOtherOptions) {
   EXPECT_EQ(*store.get_blob(store.models().back().id, kBlobRemoval), untouched_before);
   EXPECT_EQ(reindex(copy).unchanged, 6);
 }
+
+TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfAnotherSegmentation) {
+  // A removal blob with the current options but made for another segmentation (one entry per
+  // segment of that one) is stale: the library loads without it (made on first use), and
+  // indexing makes it again for the stored segments.
+  const fs::path copy = library_copy("stale_removal.inspire");
+  std::int64_t victim = 0;
+  std::vector<int> stored_segments;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    victim = rw.models().front().id;
+    const auto samples = samples_from_bytes(*rw.get_blob(victim, kBlobSamples));
+    stored_segments = segment_labels_from_bytes(*rw.get_blob(victim, kBlobSegments)).sample_segment;
+    const std::vector<int> one_segment(stored_segments.size(), 0);
+    const RemovalSignatures stale = removal_signatures(samples, one_segment);
+    ASSERT_FALSE(stale.fits(stored_segments));
+    ASSERT_TRUE(rw.add_blobs(victim, {{kBlobRemoval, stale.to_bytes()}}));
+  }
+  {
+    const SuggestionLibrary lib = SuggestionLibrary::load(LibraryStore::open(copy, OpenMode::kReadOnly));
+    EXPECT_EQ(lib.without_removal(), 1);
+  }
+  const IndexResult r = reindex(copy);
+  EXPECT_EQ(r.upgraded, 1);
+  EXPECT_EQ(r.unchanged, 5);
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  EXPECT_TRUE(RemovalSignatures::from_bytes(*store.get_blob(victim, kBlobRemoval)).fits(stored_segments));
+  EXPECT_EQ(SuggestionLibrary::load(store).without_removal(), 0);
+  EXPECT_EQ(reindex(copy).unchanged, 6);
+}
