@@ -326,3 +326,33 @@ TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfAnotherSegmentation) {
   EXPECT_EQ(SuggestionLibrary::load(store).without_removal(), 0);
   EXPECT_EQ(reindex(copy).unchanged, 6);
 }
+
+TEST(SuggestionLibrary, IndexingNamesAModelWhoseSegmentsAreDamaged) {
+  // Damaged stored segments cannot tell whether the removal signatures fit them: indexing
+  // reports that model's file (the others unchanged) and leaves its blobs as they were.
+  const fs::path copy = library_copy("damaged_segments.inspire");
+  std::string victim_path;
+  std::int64_t victim = 0;
+  std::vector<std::uint8_t> removal_before;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    const ModelRecord rec = rw.models().front();
+    victim = rec.id;
+    victim_path = rec.path;
+    std::vector<std::uint8_t> blob = *rw.get_blob(rec.id, kBlobSegments);
+    blob[blob.size() / 2] ^= 0x5a;  // the checksum no longer matches
+    ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobSegments, blob}}));
+    removal_before = *rw.get_blob(rec.id, kBlobRemoval);
+  }
+  std::vector<IndexFileError> errors;
+  IndexOptions o;
+  o.threads = 2;
+  const IndexResult r = index_library({folder().dir / "data"}, copy, o, {}, [&](const IndexFileError& e) { errors.push_back(e); });
+  EXPECT_EQ(r.failed, 1);
+  EXPECT_EQ(r.unchanged, 5);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].path.find(fs::path(victim_path).filename().string()), std::string::npos) << errors[0].path;
+  EXPECT_NE(errors[0].message.find("segment"), std::string::npos) << errors[0].message;
+  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+  EXPECT_EQ(*store.get_blob(victim, kBlobRemoval), removal_before);
+}
