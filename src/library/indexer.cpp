@@ -44,10 +44,23 @@ std::vector<fs::path> collect_mesh_files(const std::vector<fs::path>& inputs) {
 
 namespace {
 
+// Whether model `id`'s stored segments are there and readable; damaged ones are made again
+// by the library stages, with the local and removal signatures.
+bool segments_readable(const LibraryStore& store, std::int64_t id) {
+  const auto blob = store.get_blob(id, kBlobSegments);
+  if (!blob) return false;
+  try {
+    (void)segment_labels_from_bytes(*blob);
+    return true;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
 // Whether model `id`'s stored removal signatures are readable, were made with `wanted` and fit
 // its stored segments (RemovalSignatures::fits, as SuggestionLibrary::load takes them); an
 // unreadable blob, one of other options or of another segmentation is made again from the
-// stored samples and segments (damaged segments make that fail, naming the problem).
+// stored samples and segments.
 bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOptions& wanted) {
   const auto blob = store.get_blob(id, kBlobRemoval);
   const auto segments = store.get_blob(id, kBlobSegments);
@@ -103,7 +116,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
       const auto kinds = store.blob_kinds(rec->id);
       auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
-      const bool stages = has(kBlobSegments) && has(kBlobLocal);
+      const bool stages = has(kBlobSegments) && has(kBlobLocal) && segments_readable(store, rec->id);
       if (!options.analyze.library_stages || (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal))) {
         ++result.unchanged;
         continue;

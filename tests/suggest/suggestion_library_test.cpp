@@ -327,32 +327,41 @@ TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfAnotherSegmentation) {
   EXPECT_EQ(reindex(copy).unchanged, 6);
 }
 
-TEST(SuggestionLibrary, IndexingNamesAModelWhoseSegmentsAreDamaged) {
-  // Damaged stored segments cannot tell whether the removal signatures fit them: indexing
-  // reports that model's file (the others unchanged) and leaves its blobs as they were.
+TEST(SuggestionLibrary, IndexingRepairsAModelWhoseSegmentsAreDamaged) {
+  // Damaged stored segments: the library does not load (naming the model); indexing runs that
+  // model's library stages again (segments, local and removal signatures, counted as upgraded),
+  // leaves the others alone, and the library then loads.
   const fs::path copy = library_copy("damaged_segments.inspire");
   std::string victim_path;
   std::int64_t victim = 0;
-  std::vector<std::uint8_t> removal_before;
+  std::vector<std::uint8_t> damaged, other_before;
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
     const ModelRecord rec = rw.models().front();
     victim = rec.id;
     victim_path = rec.path;
-    std::vector<std::uint8_t> blob = *rw.get_blob(rec.id, kBlobSegments);
-    blob[blob.size() / 2] ^= 0x5a;  // the checksum no longer matches
-    ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobSegments, blob}}));
-    removal_before = *rw.get_blob(rec.id, kBlobRemoval);
+    damaged = *rw.get_blob(rec.id, kBlobSegments);
+    damaged[damaged.size() / 2] ^= 0x5a;  // the checksum no longer matches
+    ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobSegments, damaged}}));
+    other_before = *rw.get_blob(rw.models().back().id, kBlobSegments);
   }
-  std::vector<IndexFileError> errors;
-  IndexOptions o;
-  o.threads = 2;
-  const IndexResult r = index_library({folder().dir / "data"}, copy, o, {}, [&](const IndexFileError& e) { errors.push_back(e); });
-  EXPECT_EQ(r.failed, 1);
+  try {
+    (void)SuggestionLibrary::load(LibraryStore::open(copy, OpenMode::kReadOnly));
+    ADD_FAILURE() << "load accepted damaged segments";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
+  }
+  const IndexResult r = reindex(copy);
+  EXPECT_EQ(r.failed, 0);
+  EXPECT_EQ(r.upgraded, 1);
   EXPECT_EQ(r.unchanged, 5);
-  ASSERT_EQ(errors.size(), 1u);
-  EXPECT_NE(errors[0].path.find(fs::path(victim_path).filename().string()), std::string::npos) << errors[0].path;
-  EXPECT_NE(errors[0].message.find("segment"), std::string::npos) << errors[0].message;
   const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
-  EXPECT_EQ(*store.get_blob(victim, kBlobRemoval), removal_before);
+  const auto repaired = *store.get_blob(victim, kBlobSegments);
+  EXPECT_NE(repaired, damaged);
+  const SegmentLabels labels = segment_labels_from_bytes(repaired);
+  EXPECT_TRUE(RemovalSignatures::from_bytes(*store.get_blob(victim, kBlobRemoval)).fits(labels.sample_segment));
+  EXPECT_EQ(*store.get_blob(store.models().back().id, kBlobSegments), other_before);
+  const SuggestionLibrary lib = SuggestionLibrary::load(store);
+  EXPECT_EQ(lib.without_removal(), 0);
+  EXPECT_EQ(reindex(copy).unchanged, 6);
 }
