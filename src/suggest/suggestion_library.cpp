@@ -67,7 +67,8 @@ LocalSignatures local_from_blob(const LibraryStore& store, const ModelRecord& re
   try {
     return LocalSignatures::from_bytes(blob);
   } catch (const InputError& e) {
-    throw InputError(store.path().string() + ": model " + rec.path + ": damaged local signatures (" + e.what() + ")");
+    throw InputError(store.path().string() + ": model " + rec.path + ": damaged local signatures (" + e.what() +
+                     "; `inspire index --force` on the library makes them again)");
   }
 }
 

@@ -118,6 +118,7 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     ADD_FAILURE() << "eager load accepted a damaged blob";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("inspire index --force"), std::string::npos) << e.what();  // says how to mend it
   }
   const SuggestionLibrary lazy = SuggestionLibrary::load(store);  // nothing read yet
   int at = -1;
