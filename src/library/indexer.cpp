@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <mutex>
+#include <optional>
 #include <system_error>
 
 #include "core/error.h"
@@ -44,30 +45,28 @@ std::vector<fs::path> collect_mesh_files(const std::vector<fs::path>& inputs) {
 
 namespace {
 
-// Whether model `id`'s stored segments are there and readable; damaged ones are made again
-// by the library stages, with the local and removal signatures.
-bool segments_readable(const LibraryStore& store, std::int64_t id) {
+// Model `id`'s stored segments, or nullopt when they are missing or damaged (then made again
+// by the library stages, with the local and removal signatures).
+std::optional<SegmentLabels> stored_segments(const LibraryStore& store, std::int64_t id) {
   const auto blob = store.get_blob(id, kBlobSegments);
-  if (!blob) return false;
+  if (!blob) return std::nullopt;
   try {
-    (void)segment_labels_from_bytes(*blob);
-    return true;
+    return segment_labels_from_bytes(*blob);
   } catch (const InputError&) {
-    return false;
+    return std::nullopt;
   }
 }
 
 // Whether model `id`'s stored removal signatures are readable, were made with `wanted` and fit
-// its stored segments (RemovalSignatures::fits, as SuggestionLibrary::load takes them); an
-// unreadable blob, one of other options or of another segmentation is made again from the
-// stored samples and segments.
-bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOptions& wanted) {
+// its stored segments `segments` (RemovalSignatures::fits, as SuggestionLibrary::load takes
+// them); an unreadable blob, one of other options or of another segmentation is made again
+// from the stored samples and segments.
+bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOptions& wanted, const SegmentLabels& segments) {
   const auto blob = store.get_blob(id, kBlobRemoval);
-  const auto segments = store.get_blob(id, kBlobSegments);
-  if (!blob || !segments) return false;
+  if (!blob) return false;
   try {
     const RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
-    return r.options == wanted && r.fits(segment_labels_from_bytes(*segments).sample_segment);
+    return r.options == wanted && r.fits(segments.sample_segment);
   } catch (const InputError&) {
     return false;
   }
@@ -116,8 +115,10 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
       const auto kinds = store.blob_kinds(rec->id);
       auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
-      const bool stages = has(kBlobSegments) && has(kBlobLocal) && segments_readable(store, rec->id);
-      if (!options.analyze.library_stages || (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal))) {
+      const std::optional<SegmentLabels> segments = has(kBlobSegments) ? stored_segments(store, rec->id) : std::nullopt;
+      const bool stages = segments && has(kBlobLocal);
+      if (!options.analyze.library_stages ||
+          (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal, *segments))) {
         ++result.unchanged;
         continue;
       }
