@@ -1,7 +1,8 @@
 // Benchmarks of the correspondence stage (BRIEF.md online step 4) on real LPSB shapes when the
 // unpacked library is found (INSPIRE_LPSB_DIR, else <build>/data/lpsb next to this binary),
 // else on synthetic shapes: local signatures of one shape, their decoding from the store, the
-// index build per query, one approximate query/model pair, and exact all-pairs.
+// index build per query, one approximate query/model pair, exact all-pairs, and one pair of the
+// cross-model consensus.
 // Then prints the `inspire eval correspondence` figures on a few pairs (recall, error, speed-up).
 // Timings to read: the CPU column (single thread).
 #include <benchmark/benchmark.h>
@@ -15,6 +16,7 @@
 #include "eval/correspondence_eval.h"
 #include "bench_util.h"
 #include "search/correspondence.h"
+#include "suggest/consensus.h"
 
 namespace fs = std::filesystem;
 using namespace inspire;
@@ -110,6 +112,24 @@ void BM_MatchExact(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(correspondence_exact(f.model, f.query, 1));
 }
 BENCHMARK(BM_MatchExact)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+// One model-to-model pair of the cross-model consensus (suggest/consensus.h, default stride 12:
+// 250 by 250 samples, exact), tallied by segment (here 8 stand-in segments; the tally is not
+// what takes the time). SuggestionLibrary keeps each pair, so a query pays this only once per
+// pair of its first models.
+void BM_ConsensusPair(benchmark::State& st) {
+  const Fixture& f = fixture();
+  auto labels = [](int n) {
+    std::vector<int> l(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) l[static_cast<std::size_t>(i)] = i % 8;
+    return l;
+  };
+  const ConsensusOptions o;
+  const ConsensusSamples a = consensus_samples(f.model, labels(f.model.size()), 8, o.stride);
+  const ConsensusSamples b = consensus_samples(f.query, labels(f.query.size()), 8, o.stride);
+  for (auto _ : st) benchmark::DoNotOptimize(segment_affinity(a, b));
+}
+BENCHMARK(BM_ConsensusPair)->Unit(benchmark::kMillisecond);
 
 void BM_PairSimilarity(benchmark::State& st) {
   const Fixture& f = fixture();

@@ -20,6 +20,8 @@ namespace inspire {
 
 namespace {
 
+constexpr float kTiny = 1e-6f;  // keeps the logs of zero scores finite
+
 struct Feedback {
   std::vector<Signature> liked, disliked;
 };
@@ -280,6 +282,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     double ms = 0;
     int unusable = 0;  // 1: no segments, 2: local signatures missing or of other settings
   };
+  // Segment scores of one model (the correspondence, the part of the work that takes time).
   auto work_on = [&](int mi) {
     const auto tm = std::chrono::steady_clock::now();
     ModelWork w;
@@ -298,33 +301,76 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       // SuggestOptions::relative_threshold); the threshold is on the means, the order among
       // those below it by the means with the removal factor.
       for (float mean : means) w.top = std::max(w.top, mean);
-      std::vector<SegmentScore> cands;
       for (int s = 0; s < m.num_segments; ++s) {
         const float mean = means[static_cast<std::size_t>(s)];
         if (mean < 0 || m.segment_share[static_cast<std::size_t>(s)] > o.max_segment_share) continue;
-        cands.push_back({s, mean * std::exp(-o.removal_weight * gain[static_cast<std::size_t>(s)]), mean / w.top});
+        w.scored.push_back({s, mean * std::exp(-o.removal_weight * gain[static_cast<std::size_t>(s)]), mean / w.top, 0});
       }
-      std::sort(cands.begin(), cands.end(), [](const SegmentScore& a, const SegmentScore& b) { return a.score < b.score; });
-      w.scored = cands;
-      cands.erase(std::remove_if(cands.begin(), cands.end(), [&](const SegmentScore& c) { return !(c.relative < o.relative_threshold); }),
-                  cands.end());
-      // Signatures for the candidates that can make the page (a few spare for duplicates).
-      const std::size_t keep = std::min(cands.size(), static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4);
-      for (std::size_t k = 0; k < keep; ++k) {
-        Candidate c{cands[k].score, cands[k].relative, cands[k].segment, segment_signature(m.samples, m.sample_segment, cands[k].segment)};
-        if (!c.signature.empty()) w.cands.push_back(std::move(c));
-      }
+      float highest = 0;
+      for (const SegmentScore& c : w.scored) highest = std::max(highest, c.score);
+      for (SegmentScore& c : w.scored) c.order = std::max(0.0f, std::log(highest + kTiny) - std::log(c.score + kTiny));
+      std::sort(w.scored.begin(), w.scored.end(), [](const SegmentScore& a, const SegmentScore& b) { return a.score < b.score; });
     }
     w.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tm).count();
     return w;
   };
+  // The candidates of a model in their final order, with the signatures of those that can make
+  // the page (a few spare for duplicates).
+  auto finish = [&](ModelWork& w, int mi) {
+    const SuggestionModel& m = library.model(mi);
+    std::stable_sort(w.scored.begin(), w.scored.end(), [](const SegmentScore& a, const SegmentScore& b) { return a.order > b.order; });
+    const std::size_t keep = static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4;
+    for (const SegmentScore& c : w.scored) {
+      if (w.cands.size() >= keep) break;
+      if (!(c.relative < o.relative_threshold)) continue;
+      Candidate cand{c.score, c.relative, c.segment, segment_signature(m.samples, m.sample_segment, c.segment)};
+      if (!cand.signature.empty()) w.cands.push_back(std::move(cand));
+    }
+  };
+  // Cross-model consensus (suggest/consensus.h) over the first models of the walk: their
+  // segment scores are made up front, and each segment's order is blended with its
+  // counterparts' in the others.
+  const ConsensusOptions& cons = o.consensus;
+  const bool use_consensus = cons.weight > 0 && cons.models >= 2;
+  std::vector<ModelWork> early(use_consensus ? std::min(walk.size(), static_cast<std::size_t>(cons.models)) : 0);
+  if (!early.empty()) {
+    const std::size_t k = early.size();
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, k, [&](std::size_t i) { early[i] = work_on(walk[i]); }, tbb::simple_partitioner());
+    });
+    std::vector<std::pair<std::size_t, std::size_t>> pairs;
+    for (std::size_t a = 0; a < k; ++a)
+      for (std::size_t b = 0; b < k; ++b)
+        if (a != b && !early[a].unusable && !early[b].unusable) pairs.push_back({a, b});
+    std::vector<std::shared_ptr<const SegmentAffinity>> affinity(k * k);
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, pairs.size(), [&](std::size_t p) {
+        const auto [a, b] = pairs[p];
+        affinity[a * k + b] = library.affinity(walk[a], walk[b], cons.stride);
+      }, tbb::simple_partitioner());
+    });
+    std::vector<std::vector<float>> novelty(k);
+    for (std::size_t i = 0; i < k; ++i) {
+      novelty[i].assign(static_cast<std::size_t>(early[i].unusable ? 0 : library.model(walk[i]).num_segments), 0.0f);
+      for (const SegmentScore& c : early[i].scored) novelty[i][static_cast<std::size_t>(c.segment)] = c.order;
+    }
+    const auto blended = consensus_novelty(novelty, [&](int a, int b) {
+      return affinity[static_cast<std::size_t>(a) * k + static_cast<std::size_t>(b)].get();
+    }, cons);
+    for (std::size_t i = 0; i < k; ++i)
+      for (SegmentScore& c : early[i].scored) c.order = blended[i][static_cast<std::size_t>(c.segment)];
+  }
   int giving = 0, no_segments = 0, no_local = 0;
   for (std::size_t r0 = 0; r0 < walk.size() && giving < o.models;) {
     // Enough models for the suggestions still missing, at least one per thread.
     const std::size_t batch = std::min(walk.size() - r0, static_cast<std::size_t>(std::max(threads, 1)));
     std::vector<ModelWork> works(batch);
     arena.execute([&] {
-      tbb::parallel_for(std::size_t{0}, batch, [&](std::size_t b) { works[b] = work_on(walk[r0 + b]); }, tbb::simple_partitioner());
+      tbb::parallel_for(std::size_t{0}, batch, [&](std::size_t b) {
+        const std::size_t r = r0 + b;
+        works[b] = r < early.size() ? std::move(early[r]) : work_on(walk[r]);
+        finish(works[b], walk[r]);
+      }, tbb::simple_partitioner());
     });
     for (std::size_t b = 0; b < batch && giving < o.models; ++b) {
       const std::size_t r = r0 + b;

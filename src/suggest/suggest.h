@@ -13,6 +13,7 @@
 #include "descriptors/histogram_pyramid.h"
 #include "library/analyze.h"
 #include "search/correspondence.h"
+#include "suggest/consensus.h"
 #include "suggest/suggestion_library.h"
 
 namespace inspire {
@@ -138,6 +139,8 @@ struct SuggestOptions {
   // The lift itself costs ~2 ms per query; median query 0.54 -> 0.59-0.61 s on the 100 tests
   // (more distinct models walked, so more first reads of local signatures in one run).
   float partial_weight = 1.0f;
+  // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper).
+  ConsensusOptions consensus;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
   LocalSignatureOptions local;      // must match the library's local signatures
@@ -146,8 +149,11 @@ struct SuggestOptions {
 // How one segment of a retrieved model scored against the query.
 struct SegmentScore {
   int segment = 0;
-  float score = 0;     // its mean correspondence times the removal factor: orders a model's suggestions (low first)
+  float score = 0;     // its mean correspondence times the removal factor (low: novel)
   float relative = 0;  // its mean over the model's best-matched segment's mean: below relative_threshold suggests it
+  // What orders the model's suggestions (high first): log(the model's highest score / score),
+  // blended with its counterparts' in the other models when the consensus takes the model in.
+  float order = 0;
 };
 
 // One suggestion: a segment of a library model.
@@ -172,7 +178,7 @@ struct SuggestModelReport {
   int model_rank = 0;              // position in the diversified retrieval list (1-based)
   int suggestions = 0;             // how many it gave (0 = rejected)
   double ms = 0;                   // time spent on it
-  // Every segment of eligible size in the order of its score (most novel first), and `top`,
+  // Every segment of eligible size in the order of SegmentScore::order (most novel first), and `top`,
   // the best-matched segment's mean: why the model gave what it gave (diagnostics).
   std::vector<SegmentScore> segment_scores;
   float top = 0;

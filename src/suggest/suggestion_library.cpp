@@ -1,6 +1,7 @@
 #include "suggest/suggestion_library.h"
 
 #include <algorithm>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "core/error.h"
@@ -19,6 +20,12 @@ struct SuggestionLibrary::Lazy {
 struct SuggestionLibrary::Removal {
   std::unique_ptr<std::once_flag[]> once;                        // per model
   std::vector<std::shared_ptr<const RemovalSignatures>> kept;    // per model: read at load, or set once under once[i]
+};
+
+struct SuggestionLibrary::Affinities {
+  std::mutex mutex;  // guards both maps
+  std::unordered_map<std::uint64_t, std::shared_ptr<const SegmentAffinity>> kept;  // (a, b, stride) -> affinity
+  std::unordered_map<std::uint64_t, std::shared_ptr<const ConsensusSamples>> samples;  // (model, stride) -> its subsample
 };
 
 void finish_segment_stats(SuggestionModel& m) {
@@ -44,6 +51,39 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     removal_->kept[k] = std::move(models_[k].removal);  // the model's field is null from here on
     without_removal_ += removal_->kept[k] == nullptr;
   }
+  affinities_ = std::make_unique<Affinities>();
+}
+
+std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b, int stride) const {
+  stride = std::max(1, stride);
+  const auto key = [&](std::uint64_t x, std::uint64_t y) { return (x << 40) ^ (y << 16) ^ static_cast<std::uint64_t>(stride); };
+  const std::uint64_t pair = key(static_cast<std::uint64_t>(a), static_cast<std::uint64_t>(b));
+  {
+    std::lock_guard lock(affinities_->mutex);
+    if (auto it = affinities_->kept.find(pair); it != affinities_->kept.end()) return it->second;
+  }
+  // The subsampled signatures of a model (kept only while pairs are: 250 rows of 5 KB each at
+  // stride 12), made outside the lock; two threads may make the same one, the first kept wins.
+  auto subsample = [&](int i) -> std::shared_ptr<const ConsensusSamples> {
+    const std::uint64_t k = (static_cast<std::uint64_t>(i) << 16) ^ static_cast<std::uint64_t>(stride);
+    {
+      std::lock_guard lock(affinities_->mutex);
+      if (auto it = affinities_->samples.find(k); it != affinities_->samples.end()) return it->second;
+    }
+    const SuggestionModel& m = models_[static_cast<std::size_t>(i)];
+    const LocalSignatures& l = local(i);
+    if (m.num_segments == 0 || l.empty() || l.size() != static_cast<int>(m.sample_segment.size())) return nullptr;
+    auto made = std::make_shared<const ConsensusSamples>(consensus_samples(l, m.sample_segment, m.num_segments, stride));
+    std::lock_guard lock(affinities_->mutex);
+    if (affinities_->kept.size() >= kMaxKeptAffinities) return made;
+    return affinities_->samples.emplace(k, std::move(made)).first->second;
+  };
+  const auto sa = subsample(a), sb = subsample(b);
+  if (!sa || !sb || !sa->local.compatible(sb->local)) return nullptr;
+  auto made = std::make_shared<const SegmentAffinity>(segment_affinity(*sa, *sb));
+  std::lock_guard lock(affinities_->mutex);
+  if (affinities_->kept.size() >= kMaxKeptAffinities) return made;
+  return affinities_->kept.emplace(pair, std::move(made)).first->second;
 }
 
 std::shared_ptr<const RemovalSignatures> SuggestionLibrary::removal(int i, const RemovalOptions& options) const {

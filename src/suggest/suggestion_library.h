@@ -14,6 +14,7 @@
 #include "library/library_index.h"
 #include "library/removal_d3.h"
 #include "library/store.h"
+#include "suggest/consensus.h"
 
 namespace inspire {
 
@@ -41,7 +42,8 @@ struct SuggestionLibraryOptions {
 // Owns all models' data (and, when lazy, its own read-only handle on the library file, which
 // must stay in place while the library is used). Immutable after construction except for the
 // lazily loaded local signatures and the removal signatures, each made once under
-// std::call_once: every const method is safe from several threads at once.
+// std::call_once, and the kept model-to-model affinities (under a mutex): every const method
+// is safe from several threads at once.
 class SuggestionLibrary {
  public:
   // Loads every model that has samples, local signatures and segments (models indexed before
@@ -70,6 +72,12 @@ class SuggestionLibrary {
   // kept ones give a freshly made result, not kept. A shared handle, never null (no copy of the
   // kept signatures). Safe from several threads at once.
   std::shared_ptr<const RemovalSignatures> removal(int i, const RemovalOptions& options) const;
+  // Segment correspondence of model a to model b on every stride-th sample (the consensus of
+  // suggest/consensus.h): query independent, so made once per pair and kept (up to
+  // kMaxKeptAffinities pairs; past that made anew each time). Null when either model has no
+  // usable local signatures or segments. Safe from several threads at once.
+  std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride) const;
+  static constexpr std::size_t kMaxKeptAffinities = 200000;
 
  private:
   SuggestionLibrary() = default;
@@ -81,6 +89,8 @@ class SuggestionLibrary {
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
   struct Removal;                  // removal(): per-model once flags and kept signatures
   std::unique_ptr<Removal> removal_;
+  struct Affinities;                  // affinity(): kept pairs and each model's subsampled signatures
+  std::unique_ptr<Affinities> affinities_;
 };
 
 // Fills num_segments and segment_share from sample_segment.

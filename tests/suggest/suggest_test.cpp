@@ -129,42 +129,51 @@ TEST(Suggest, ShapeMissingAPartGetsItBackFromItsSourceModel) {
 }
 
 TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
-  // The diagnostics of each examined model: its eligible segments in score order, every one of
-  // its suggestions among them with the same score, below the relative threshold.
+  // The diagnostics of each examined model: its eligible segments in their order (order key
+  // falling), every one of its suggestions among them with the same score, below the relative
+  // threshold. Without the consensus the order is that of the scores.
   const Built& b = library();
   const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
-  SuggestOptions o;
-  o.lambda = 1.0f;
-  o.models = 3;
-  const SuggestResult r = suggest_for(q, o);
-  ASSERT_FALSE(r.models.empty());
-  int with_scores = 0;
-  for (const SuggestModelReport& mr : r.models) {
-    const SuggestionModel& m = b.library->model(mr.model_index);
-    with_scores += !mr.segment_scores.empty();
-    for (std::size_t k = 0; k < mr.segment_scores.size(); ++k) {
-      const SegmentScore& sc = mr.segment_scores[k];
-      ASSERT_GE(sc.segment, 0);
-      ASSERT_LT(sc.segment, m.num_segments);
-      EXPECT_GE(sc.score, 0.0f);
-      EXPECT_GE(sc.relative, 0.0f);
-      EXPECT_LE(sc.relative, 1.0f);
-      EXPECT_GT(mr.top, 0.0f);
-      EXPECT_LE(m.segment_share[static_cast<std::size_t>(sc.segment)], o.max_segment_share);
-      if (k > 0) {
-        EXPECT_LE(mr.segment_scores[k - 1].score, sc.score);
+  for (const float consensus : {0.0f, 0.5f}) {
+    SCOPED_TRACE(consensus);
+    SuggestOptions o;
+    o.lambda = 1.0f;
+    o.models = 3;
+    o.consensus.weight = consensus;
+    const SuggestResult r = suggest_for(q, o);
+    ASSERT_FALSE(r.models.empty());
+    int with_scores = 0;
+    for (const SuggestModelReport& mr : r.models) {
+      const SuggestionModel& m = b.library->model(mr.model_index);
+      with_scores += !mr.segment_scores.empty();
+      for (std::size_t k = 0; k < mr.segment_scores.size(); ++k) {
+        const SegmentScore& sc = mr.segment_scores[k];
+        ASSERT_GE(sc.segment, 0);
+        ASSERT_LT(sc.segment, m.num_segments);
+        EXPECT_GE(sc.score, 0.0f);
+        EXPECT_GE(sc.order, 0.0f);
+        EXPECT_GE(sc.relative, 0.0f);
+        EXPECT_LE(sc.relative, 1.0f);
+        EXPECT_GT(mr.top, 0.0f);
+        EXPECT_LE(m.segment_share[static_cast<std::size_t>(sc.segment)], o.max_segment_share);
+        if (k > 0) {
+          EXPECT_GE(mr.segment_scores[k - 1].order, sc.order);
+          if (consensus == 0) {
+            EXPECT_LE(mr.segment_scores[k - 1].score, sc.score);
+          }
+        }
+      }
+      for (const Suggestion& s : r.suggestions) {
+        if (s.model_index != mr.model_index) continue;
+        const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const SegmentScore& p) { return p.segment == s.segment; });
+        ASSERT_NE(it, mr.segment_scores.end()) << s.id;
+        EXPECT_FLOAT_EQ(it->score, s.score);
+        EXPECT_LT(it->relative, o.relative_threshold);
+        EXPECT_FLOAT_EQ(s.novelty, 1.0f - it->relative);
       }
     }
-    for (const Suggestion& s : r.suggestions) {
-      if (s.model_index != mr.model_index) continue;
-      const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const SegmentScore& p) { return p.segment == s.segment; });
-      ASSERT_NE(it, mr.segment_scores.end()) << s.id;
-      EXPECT_FLOAT_EQ(it->score, s.score);
-      EXPECT_LT(it->relative, o.relative_threshold);
-      EXPECT_FLOAT_EQ(s.novelty, 1.0f - it->relative);
-    }
+    EXPECT_GT(with_scores, 0);
   }
-  EXPECT_GT(with_scores, 0);
 }
 
 TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {

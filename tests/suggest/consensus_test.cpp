@@ -1,0 +1,179 @@
+// Cross-model consensus: subsampling, the model-to-model segment affinity (on generated
+// part-labeled models), the blend of novelty across models, and the library's kept pairs.
+#include "suggest/consensus.h"
+
+#include <gtest/gtest.h>
+
+#include <memory>
+
+#include "core/error.h"
+#include "library/analyze.h"
+#include "suggest/suggestion_library.h"
+#include "synth/generator.h"
+
+using namespace inspire;
+
+namespace {
+
+struct Analyzed {
+  ShapeAnalysis a;
+  int segments = 0;
+};
+
+Analyzed analyzed(const std::string& cls, int index) {
+  AnalyzeOptions ao;
+  ao.library_stages = true;
+  ao.sampling.count = 1200;
+  Analyzed r;
+  r.a = analyze_mesh(generate_model(cls, index, 2010), ao);
+  for (int s : r.a.segments.sample_segment) r.segments = std::max(r.segments, s + 1);
+  return r;
+}
+
+const std::vector<Analyzed>& models() {
+  static const std::vector<Analyzed> m = {analyzed("Airplane", 0), analyzed("Airplane", 1), analyzed("Lamp", 0)};
+  return m;
+}
+
+ConsensusSamples samples_of(const Analyzed& m, int stride) {
+  return consensus_samples(m.a.local, m.a.segments.sample_segment, m.segments, stride);
+}
+
+}  // namespace
+
+TEST(Consensus, SamplesTakeEveryStrideThRowWithItsSegment) {
+  const Analyzed& m = models()[0];
+  const ConsensusSamples c = samples_of(m, 5);
+  ASSERT_EQ(c.local.size(), (m.a.local.size() + 4) / 5);
+  ASSERT_EQ(c.segment.size(), static_cast<std::size_t>(c.local.size()));
+  EXPECT_EQ(c.num_segments, m.segments);
+  for (int k = 0; k < c.local.size(); ++k) {
+    EXPECT_EQ(c.segment[static_cast<std::size_t>(k)], m.a.segments.sample_segment[static_cast<std::size_t>(5 * k)]);
+    EXPECT_TRUE(std::equal(c.local.row(k), c.local.row(k) + c.local.stride(), m.a.local.row(5 * k)));
+  }
+  EXPECT_EQ(samples_of(m, 0).local.size(), m.a.local.size());  // stride < 1 is 1
+  std::vector<int> short_labels(m.a.segments.sample_segment.begin(), m.a.segments.sample_segment.end() - 1);
+  EXPECT_THROW(consensus_samples(m.a.local, short_labels, m.segments, 4), InputError);
+}
+
+TEST(Consensus, AModelCorrespondsToItselfSegmentBySegment) {
+  const Analyzed& m = models()[0];
+  ASSERT_GE(m.segments, 3);
+  const ConsensusSamples c = samples_of(m, 4);
+  const SegmentAffinity self = segment_affinity(c, c);
+  ASSERT_EQ(self.rows, m.segments);
+  ASSERT_EQ(self.cols, m.segments + 1);
+  EXPECT_GT(self.agreement, 0.99f);  // every sample finds itself
+  for (int s = 0; s < self.rows; ++s) {
+    float sum = 0;
+    for (int t = 0; t < self.cols; ++t) sum += self.at(s, t);
+    EXPECT_NEAR(sum, 1.0f, 1e-4f) << s;
+    EXPECT_GT(self.at(s, s), 0.99f) << s;
+  }
+  // Another airplane agrees less than the model with itself, a lamp less than the airplane.
+  const ConsensusSamples other = samples_of(models()[1], 4);
+  const ConsensusSamples cup = samples_of(models()[2], 4);
+  const SegmentAffinity ab = segment_affinity(c, other), ac = segment_affinity(c, cup);
+  EXPECT_LT(ab.agreement, self.agreement);
+  EXPECT_LT(ac.agreement, ab.agreement);
+  EXPECT_EQ(ab.cols, models()[1].segments + 1);
+  EXPECT_EQ(segment_affinity(c, ConsensusSamples{}).agreement, 0.0f);  // nothing to match: empty tally
+}
+
+namespace {
+
+// Affinity of a model of `rows` segments to one of `cols` segments, segment s mapping wholly
+// onto map[s].
+SegmentAffinity mapping(int rows, int cols, const std::vector<int>& map, float agreement) {
+  SegmentAffinity a;
+  a.rows = rows;
+  a.cols = cols + 1;
+  a.agreement = agreement;
+  a.share.assign(static_cast<std::size_t>(rows * (cols + 1)), 0.0f);
+  for (int s = 0; s < rows; ++s)
+    if (map[static_cast<std::size_t>(s)] >= 0) a.share[static_cast<std::size_t>(s * (cols + 1) + map[static_cast<std::size_t>(s)])] = 1.0f;
+  return a;
+}
+
+}  // namespace
+
+TEST(Consensus, NoveltyIsBlendedWithTheCounterpartsInOtherModels) {
+  // Three models of two segments each (0 the body, 1 a part): in model 0 the part looks as
+  // present as the body (noise), in models 1 and 2 their counterparts of it look missing.
+  const std::vector<std::vector<float>> novelty = {{0.0f, 0.1f}, {0.0f, 2.0f}, {0.0f, 1.0f}};
+  const SegmentAffinity same = mapping(2, 2, {0, 1}, 0.8f);
+  ConsensusOptions o;
+  o.weight = 0.5f;
+  o.agreement_power = 1;
+  o.min_agreement = 0;
+  auto all = [&](int, int) { return &same; };
+  const auto out = consensus_novelty(novelty, all, o);
+  EXPECT_NEAR(out[0][1], 0.5f * 0.1f + 0.5f * 1.5f, 1e-5f);  // the partners' mean
+  EXPECT_NEAR(out[0][0], 0.0f, 1e-6f);
+  EXPECT_NEAR(out[1][1], 0.5f * 2.0f + 0.5f * 0.55f, 1e-5f);
+  EXPECT_GT(out[0][1], out[0][0]);
+
+  // Weight 0, or no partners: the model's own novelty.
+  ConsensusOptions off = o;
+  off.weight = 0;
+  EXPECT_EQ(consensus_novelty(novelty, all, off), novelty);
+  EXPECT_EQ(consensus_novelty(novelty, [](int, int) { return static_cast<const SegmentAffinity*>(nullptr); }, o), novelty);
+
+  // A partner that agrees more counts more: model 1 agreeing 0.9, model 2 0.3, power 8.
+  const SegmentAffinity close = mapping(2, 2, {0, 1}, 0.9f), far = mapping(2, 2, {0, 1}, 0.3f);
+  o.agreement_power = 8;
+  o.min_agreement = 0;
+  auto close_and_far = [&](int a, int b) { return a == 0 && b == 2 ? &far : &close; };
+  const auto weighted = consensus_novelty(novelty, close_and_far, o);
+  EXPECT_GT(weighted[0][1], 0.5f * 0.1f + 0.5f * 1.9f);
+  EXPECT_LT(weighted[0][1], 0.5f * 0.1f + 0.5f * 2.0f);
+  // A partner agreeing less than min_agreement does not count at all.
+  o.min_agreement = 0.5f;
+  EXPECT_NEAR(consensus_novelty(novelty, close_and_far, o)[0][1], 0.5f * 0.1f + 0.5f * 2.0f, 1e-6f);
+
+  // A segment that maps onto a partner's samples outside any segment takes novelty 0 from it;
+  // one no partner sees (an empty row) keeps its own.
+  const SegmentAffinity to_none = mapping(2, 2, {2, -1}, 0.8f);
+  const auto unseen = consensus_novelty(novelty, [&](int, int) { return &to_none; }, o);
+  EXPECT_NEAR(unseen[0][1], 0.1f, 1e-6f);
+  EXPECT_NEAR(unseen[1][0], 0.0f, 1e-6f);
+  // A malformed affinity (other segment counts) is ignored, not read out of bounds.
+  const SegmentAffinity wrong = mapping(3, 2, {0, 1, 1}, 0.8f);
+  EXPECT_EQ(consensus_novelty(novelty, [&](int, int) { return &wrong; }, o), novelty);
+}
+
+TEST(Consensus, TheLibraryKeepsEachPairOnce) {
+  std::vector<ModelRecord> records;
+  std::vector<Signature> d3, d2;
+  std::vector<SuggestionModel> ms;
+  for (int k = 0; k < 3; ++k) {
+    const Analyzed& m = models()[static_cast<std::size_t>(k)];
+    ModelRecord rec;
+    rec.id = k + 1;
+    rec.path = "m" + std::to_string(k);
+    records.push_back(rec);
+    d3.push_back(m.a.d3);
+    d2.push_back(m.a.d2);
+    SuggestionModel sm;
+    sm.samples = m.a.samples;
+    sm.local = m.a.local;
+    sm.face_segment = m.a.segments.face_segment;
+    sm.sample_segment = m.a.segments.sample_segment;
+    if (k == 2) {  // a model without segments
+      sm.face_segment.clear();
+      sm.sample_segment.clear();
+    }
+    finish_segment_stats(sm);
+    ms.push_back(std::move(sm));
+  }
+  const SuggestionLibrary lib(LibraryIndex::from_signatures(records, d3, d2), std::move(ms));
+  const auto first = lib.affinity(0, 1, 6);
+  ASSERT_NE(first, nullptr);
+  EXPECT_EQ(lib.affinity(0, 1, 6), first);  // kept
+  EXPECT_NE(lib.affinity(0, 1, 3), first);  // another stride is another pair
+  EXPECT_NE(lib.affinity(1, 0, 6), first);
+  const SegmentAffinity direct = segment_affinity(samples_of(models()[0], 6), samples_of(models()[1], 6));
+  EXPECT_EQ(first->share, direct.share);
+  EXPECT_FLOAT_EQ(first->agreement, direct.agreement);
+  EXPECT_EQ(lib.affinity(0, 2, 6), nullptr);  // no segments: no affinity
+}
