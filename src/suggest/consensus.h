@@ -15,7 +15,12 @@
 namespace inspire {
 
 // Measured on LPSB part completion (304 models, suggest defaults otherwise), hit@4 / hit@12 /
-// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763, on 0.712 / 0.860 / 0.773 (same-class
+// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763; on 0.716 / 0.859 / 0.775 (without
+// min_agreement 0.712 / 0.860 / 0.773). On the 57-model subset of the real-data floor test
+// (3 models per class, 24 tests) it costs hits: off 17 / 24 hit@12 and 14 / 24 hit@4, on 15 and
+// 11 (without min_agreement 13 and 10; min_agreement 0.55 keeps 17 and 14 there but loses
+// hits on the whole library: 100 tests 0.63 / 0.78 / 0.773). And a model's suggestions stream
+// only once the first 10 are done. Not on by default in main for those reasons (same-class
 // models whose first suggestion is the cut part: 51.6% -> 54.4% on 300 tests). 300 tests: off
 // 0.713 / 0.860 / 0.753; on 0.707 / 0.860 / 0.768; agreement_power 4 0.710 / 0.863 / 0.766;
 // models 12 0.700 / 0.850 / 0.765; two rounds of blending 0.703 / 0.857 / 0.763; only each
