@@ -84,6 +84,12 @@ std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<
         weight[s] += w;
       }
     }
+    int partners = 0;
+    for (int b = 0; b < k; ++b) {
+      const SegmentAffinity* af = b == a ? nullptr : affinity(a, b);
+      partners += af && af->agreement >= o.min_agreement;
+    }
+    if (partners < o.min_partners) continue;  // too few models of its kind to agree on anything
     for (std::size_t s = 0; s < rows; ++s)
       if (weight[s] > 0)
         out[static_cast<std::size_t>(a)][s] = (1.0f - o.weight) * novelty[static_cast<std::size_t>(a)][s] +

@@ -40,6 +40,8 @@ struct ConsensusOptions {
                               // of another kind agree less and should count much less
   float min_agreement = 0.5f;  // partners agreeing less do not count (LPSB pairs: same class
                                // median 0.55, other classes 0.46)
+  int min_partners = 4;        // a model with fewer partners agreeing that well keeps its own
+                               // order (a small library has few models of each kind)
 };
 
 // How the segments of model A correspond to those of model B.
@@ -73,7 +75,9 @@ SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSampl
 // the query, 0 for what the query evidently has). affinity(a, b) for a != b gives A's
 // correspondence to B, or null when the pair does not take part. Returns, per model and
 // segment, (1 - weight) * own + weight * (the partners' novelty of its counterparts, each
-// partner weighted by agreement^agreement_power); a segment no partner sees keeps its own.
+// partner weighted by agreement^agreement_power; partners below min_agreement left out, and a
+// model with fewer than min_partners of them left as it is); a segment no partner sees keeps
+// its own.
 std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<float>>& novelty,
                                                   const std::function<const SegmentAffinity*(int a, int b)>& affinity,
                                                   const ConsensusOptions& options);

@@ -106,12 +106,20 @@ TEST(Consensus, NoveltyIsBlendedWithTheCounterpartsInOtherModels) {
   o.weight = 0.5f;
   o.agreement_power = 1;
   o.min_agreement = 0;
+  o.min_partners = 0;
   auto all = [&](int, int) { return &same; };
   const auto out = consensus_novelty(novelty, all, o);
   EXPECT_NEAR(out[0][1], 0.5f * 0.1f + 0.5f * 1.5f, 1e-5f);  // the partners' mean
   EXPECT_NEAR(out[0][0], 0.0f, 1e-6f);
   EXPECT_NEAR(out[1][1], 0.5f * 2.0f + 0.5f * 0.55f, 1e-5f);
   EXPECT_GT(out[0][1], out[0][0]);
+
+  // Fewer partners than min_partners (each model here has two): its own novelty.
+  ConsensusOptions few = o;
+  few.min_partners = 3;
+  EXPECT_EQ(consensus_novelty(novelty, all, few), novelty);
+  few.min_partners = 2;
+  EXPECT_EQ(consensus_novelty(novelty, all, few), out);
 
   // Weight 0, or no partners: the model's own novelty.
   ConsensusOptions off = o;
