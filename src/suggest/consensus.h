@@ -15,20 +15,21 @@
 namespace inspire {
 
 // Measured on LPSB part completion (304 models, suggest defaults otherwise), hit@4 / hit@12 /
-// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763; on 0.716 / 0.859 / 0.775 (without
-// min_agreement 0.712 / 0.860 / 0.773). On the 57-model subset of the real-data floor test
-// (3 models per class, 24 tests) it costs hits: off 17 / 24 hit@12 and 14 / 24 hit@4, on 15 and
-// 11 (without min_agreement 13 and 10; min_agreement 0.55 keeps 17 and 14 there but loses
-// hits on the whole library: 100 tests 0.63 / 0.78 / 0.773). And a model's suggestions stream
-// only once the first 10 are done. Not on by default in main for those reasons (same-class
-// models whose first suggestion is the cut part: 51.6% -> 54.4% on 300 tests). 300 tests: off
+// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763; on 0.718 / 0.860 / 0.771 (median page
+// 0.52 s with the pairs kept); without min_partners 0.716 / 0.859 / 0.775, without
+// min_agreement either 0.712 / 0.860 / 0.773. Those two are for small libraries: on the
+// 57-model subset of the real-data floor test (3 models per class, 24 tests) hit@12 / hit@4
+// are 17 / 15 of 24 off and on, 15 / 11 without min_partners (16 / 14 with 3), 13 / 10 without
+// min_agreement either (min_agreement 0.55 alone keeps 17 / 14 there but loses hits on the
+// whole library: 100 tests 0.63 / 0.78 / 0.773). Before min_agreement and min_partners (same-class
+// models whose first suggestion is the cut part: 51.6% -> 54.4% on 300 tests), 300 tests: off
 // 0.713 / 0.860 / 0.753; on 0.707 / 0.860 / 0.768; agreement_power 4 0.710 / 0.863 / 0.766;
 // models 12 0.700 / 0.850 / 0.765; two rounds of blending 0.703 / 0.857 / 0.763; only each
 // model's 3 best-agreeing partners 0.687 / 0.843 / 0.768; weight 0.35 0.707 / 0.857 / 0.764,
-// weight 0.65 0.683 / 0.840 / 0.767. 100 tests: off 0.65 / 0.82 / 0.759;
-// on 0.68 / 0.83 / 0.782; agreement_power 0 / 4 / 16: 0.773 / 0.779 / 0.780 novelty, 16 losing
-// hits (0.64 / 0.79); weight 0.6 / 0.75: 0.66 / 0.81 / 0.783, 0.62 / 0.78 / 0.781; models 16
-// 0.65 / 0.81 / 0.771; stride 6 0.65 / 0.81 / 0.778 (and four times the cost). The same blend
+// weight 0.65 0.683 / 0.840 / 0.767. 100 tests: off 0.65 / 0.82 / 0.759; on 0.68 / 0.83 / 0.778
+// (0.782 without min_agreement and min_partners, and then: agreement_power 0 / 4 / 16 0.773 /
+// 0.779 / 0.780 novelty, 16 losing hits (0.64 / 0.79); weight 0.6 / 0.75: 0.66 / 0.81 / 0.783, 0.62 / 0.78 / 0.781; models 16
+// 0.65 / 0.81 / 0.771; stride 6 0.65 / 0.81 / 0.778, at four times the cost). The same blend
 // over perfect counterparts (the ground-truth labels, same-class models only) would take the
 // share of same-class models with the cut part among their segments whose most novel segment
 // it is from 62% to 73% (300 tests): the limit is the model-to-model correspondence.

@@ -194,7 +194,9 @@ struct SuggestResult {
   double seconds = 0;                      // wall time
 };
 
-// Called as soon as each model is done, with that model's new suggestions (possibly none).
+// Called as soon as each model is done, with that model's new suggestions (possibly none). The
+// first consensus.models models of the walk are done together (each one's order depends on the
+// others'), the rest one by one.
 using SuggestionStream = std::function<void(const SuggestModelReport&, const std::vector<Suggestion>&)>;
 
 // Query side of the pipeline: samples with SDF and global signatures (analyze_mesh), plus
