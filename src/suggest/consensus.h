@@ -28,8 +28,8 @@ namespace inspire {
 // model's 3 best-agreeing partners 0.687 / 0.843 / 0.768; weight 0.35 0.707 / 0.857 / 0.764,
 // weight 0.65 0.683 / 0.840 / 0.767. 100 tests: off 0.65 / 0.82 / 0.759; on 0.68 / 0.83 / 0.778
 // (0.782 without min_agreement and min_partners, and then: agreement_power 0 / 4 / 16 0.773 /
-// 0.779 / 0.780 novelty, 16 losing hits (0.64 / 0.79); weight 0.6 / 0.75: 0.66 / 0.81 / 0.783, 0.62 / 0.78 / 0.781; models 16
-// 0.65 / 0.81 / 0.771; stride 6 0.65 / 0.81 / 0.778, at four times the cost). The same blend
+// 0.779 / 0.780 novelty, 16 losing hits (0.64 / 0.79); weight 0.6 / 0.75: 0.66 / 0.81 / 0.783,
+// 0.62 / 0.78 / 0.781; models 16 0.65 / 0.81 / 0.771; stride 6 0.65 / 0.81 / 0.778, at four times the cost). The same blend
 // over perfect counterparts (the ground-truth labels, same-class models only) would take the
 // share of same-class models with the cut part among their segments whose most novel segment
 // it is from 62% to 73% (300 tests): the limit is the model-to-model correspondence.

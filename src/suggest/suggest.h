@@ -53,11 +53,6 @@ struct SuggestOptions {
   // or spin-only match 38% / 32% alone, at most 51.6% as a factor; the presence of each
   // sample in an entropic semi-relaxed transport of the query onto the model over the 24
   // candidates per sample (query side exact) 47.8% alone, at most 51.7% as a factor.
-  // Cross-model consensus (branch `consensus`, suggest/consensus.h there): each segment's order
-  // blended half and half with its counterparts' in the walk's first 10 models, found by exact
-  // correspondence between the models on every 12th sample: all 1056 tests 0.720 / 0.865 /
-  // 0.763 -> 0.716 / 0.859 / 0.775, but on the 57-model floor subset hit@12 17 -> 15 of 24 and
-  // hit@4 14 -> 11, and streaming waits for the first 10 models; not taken.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
@@ -144,7 +139,8 @@ struct SuggestOptions {
   // The lift itself costs ~2 ms per query; median query 0.54 -> 0.59-0.61 s on the 100 tests
   // (more distinct models walked, so more first reads of local signatures in one run).
   float partial_weight = 1.0f;
-  // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper).
+  // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper): all
+  // 1056 LPSB tests 0.720 / 0.865 / 0.763 off, 0.718 / 0.860 / 0.771 on.
   ConsensusOptions consensus;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
