@@ -64,12 +64,14 @@ std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<
   for (int a = 0; a < k; ++a) {
     const std::size_t rows = novelty[static_cast<std::size_t>(a)].size();
     std::vector<double> sum(rows, 0.0), weight(rows, 0.0);
+    int partners = 0;
     for (int b = 0; b < k; ++b) {
       if (a == b) continue;
       const SegmentAffinity* af = affinity(a, b);
       const std::vector<float>& nb = novelty[static_cast<std::size_t>(b)];
       if (!af || af->rows != static_cast<int>(rows) || af->cols != static_cast<int>(nb.size()) + 1) continue;
       if (af->agreement < o.min_agreement) continue;
+      ++partners;
       const double w = std::pow(static_cast<double>(af->agreement), static_cast<double>(o.agreement_power));
       if (!(w > 0)) continue;
       for (std::size_t s = 0; s < rows; ++s) {
@@ -83,11 +85,6 @@ std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<
         sum[s] += w * v;
         weight[s] += w;
       }
-    }
-    int partners = 0;
-    for (int b = 0; b < k; ++b) {
-      const SegmentAffinity* af = b == a ? nullptr : affinity(a, b);
-      partners += af && af->agreement >= o.min_agreement;
     }
     if (partners < o.min_partners) continue;  // too few models of its kind to agree on anything
     for (std::size_t s = 0; s < rows; ++s)

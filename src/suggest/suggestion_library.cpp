@@ -62,8 +62,9 @@ std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b,
     std::lock_guard lock(affinities_->mutex);
     if (auto it = affinities_->kept.find(pair); it != affinities_->kept.end()) return it->second;
   }
-  // The subsampled signatures of a model (kept only while pairs are: 250 rows of 5 KB each at
-  // stride 12), made outside the lock; two threads may make the same one, the first kept wins.
+  // The subsampled signatures of a model (250 rows of 5 KB each at stride 12), kept like the
+  // pairs until kMaxKeptAffinities pairs are kept; made outside the lock, so two threads may
+  // make the same one (the first kept wins).
   auto subsample = [&](int i) -> std::shared_ptr<const ConsensusSamples> {
     const std::uint64_t k = (static_cast<std::uint64_t>(i) << 16) ^ static_cast<std::uint64_t>(stride);
     {
