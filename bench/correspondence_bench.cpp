@@ -117,7 +117,9 @@ BENCHMARK(BM_MatchExact)->Unit(benchmark::kMillisecond)->Iterations(2);
 // 250 by 250 samples, exact), tallied by segment (here 8 stand-in segments; the tally is not
 // what takes the time). SuggestionLibrary keeps each pair, so a query pays this only once per
 // pair of its first models.
-void BM_ConsensusPair(benchmark::State& st) {
+// The fixture's two signature sets as the consensus sees them: every ConsensusOptions::stride-th
+// sample, in 8 made-up segments.
+std::pair<ConsensusSamples, ConsensusSamples> consensus_pair() {
   const Fixture& f = fixture();
   auto labels = [](int n) {
     std::vector<int> l(static_cast<std::size_t>(n));
@@ -125,11 +127,22 @@ void BM_ConsensusPair(benchmark::State& st) {
     return l;
   };
   const ConsensusOptions o;
-  const ConsensusSamples a = consensus_samples(f.model, labels(f.model.size()), 8, o.stride);
-  const ConsensusSamples b = consensus_samples(f.query, labels(f.query.size()), 8, o.stride);
+  return {consensus_samples(f.model, labels(f.model.size()), 8, o.stride),
+          consensus_samples(f.query, labels(f.query.size()), 8, o.stride)};
+}
+
+void BM_ConsensusPair(benchmark::State& st) {
+  const auto [a, b] = consensus_pair();
   for (auto _ : st) benchmark::DoNotOptimize(segment_affinity(a, b));
 }
 BENCHMARK(BM_ConsensusPair)->Unit(benchmark::kMillisecond);
+
+// Both directions of the pair from one pass (what SuggestionLibrary::affinity makes).
+void BM_ConsensusPairBoth(benchmark::State& st) {
+  const auto [a, b] = consensus_pair();
+  for (auto _ : st) benchmark::DoNotOptimize(segment_affinities(a, b));
+}
+BENCHMARK(BM_ConsensusPairBoth)->Unit(benchmark::kMillisecond);
 
 void BM_PairSimilarity(benchmark::State& st) {
   const Fixture& f = fixture();

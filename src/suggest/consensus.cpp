@@ -5,6 +5,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "descriptors/local_signature.h"
 #include "search/correspondence.h"
 
 namespace inspire {
@@ -27,24 +28,27 @@ ConsensusSamples consensus_samples(const LocalSignatures& local, const std::vect
   return c;
 }
 
-SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSamples& b) {
+namespace {
+
+// A's best matches in B (score and index per A sample) tallied by segment.
+SegmentAffinity tally(const ConsensusSamples& a, const ConsensusSamples& b, const std::vector<float>& score,
+                      const std::vector<int>& best) {
   SegmentAffinity r;
   r.rows = std::max(0, a.num_segments);
   r.cols = std::max(0, b.num_segments) + 1;
   r.share.assign(static_cast<std::size_t>(r.rows) * static_cast<std::size_t>(r.cols), 0.0f);
-  if (a.local.empty() || b.local.empty()) return r;
-  const CorrespondenceResult cr = correspondence_exact(a.local, b.local, 1);
+  if (score.empty()) return r;
   double total = 0;
-  for (std::size_t i = 0; i < cr.score.size(); ++i) {
-    total += cr.score[i];
+  for (std::size_t i = 0; i < score.size(); ++i) {
+    total += score[i];
     const int s = a.segment[i];
-    const int j = cr.best_match[i];
+    const int j = best[i];
     if (s < 0 || s >= r.rows || j < 0) continue;
     int t = b.segment[static_cast<std::size_t>(j)];
     if (t < 0 || t >= r.cols - 1) t = r.cols - 1;
-    r.share[static_cast<std::size_t>(s) * static_cast<std::size_t>(r.cols) + static_cast<std::size_t>(t)] += cr.score[i];
+    r.share[static_cast<std::size_t>(s) * static_cast<std::size_t>(r.cols) + static_cast<std::size_t>(t)] += score[i];
   }
-  r.agreement = static_cast<float>(total / static_cast<double>(cr.score.size()));
+  r.agreement = static_cast<float>(total / static_cast<double>(score.size()));
   for (int s = 0; s < r.rows; ++s) {
     float* row = r.share.data() + static_cast<std::size_t>(s) * static_cast<std::size_t>(r.cols);
     float sum = 0;
@@ -53,6 +57,45 @@ SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSampl
       for (int t = 0; t < r.cols; ++t) row[t] /= sum;
   }
   return r;
+}
+
+}  // namespace
+
+SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSamples& b) {
+  if (a.local.empty() || b.local.empty()) return tally(a, b, {}, {});
+  const CorrespondenceResult cr = correspondence_exact(a.local, b.local, 1);
+  return tally(a, b, cr.score, cr.best_match);
+}
+
+SegmentAffinityPair segment_affinities(const ConsensusSamples& a, const ConsensusSamples& b) {
+  if (a.local.empty() || b.local.empty()) return {tally(a, b, {}, {}), tally(b, a, {}, {})};
+  if (!a.local.compatible(b.local))
+    throw InputError("consensus: the two models' local signatures were computed with different settings; re-index the library");
+  const int n = a.local.size(), m = b.local.size();
+  std::vector<float> row_score(static_cast<std::size_t>(n), -1.0f), col_score(static_cast<std::size_t>(m), -1.0f);
+  std::vector<int> row_best(static_cast<std::size_t>(n), -1), col_best(static_cast<std::size_t>(m), -1);
+  // Blocks of B rows stay in cache while every A row passes over them. Both indices increase in
+  // their loops, so strict > keeps the lowest index on ties, as correspondence_exact does.
+  constexpr int kBlock = 128;
+  for (int j0 = 0; j0 < m; j0 += kBlock) {
+    const int j1 = std::min(m, j0 + kBlock);
+    for (int i = 0; i < n; ++i) {
+      float& best = row_score[static_cast<std::size_t>(i)];
+      int& bj = row_best[static_cast<std::size_t>(i)];
+      for (int j = j0; j < j1; ++j) {
+        const float v = correspondence(a.local, i, b.local, j);
+        if (v > best) {
+          best = v;
+          bj = j;
+        }
+        if (v > col_score[static_cast<std::size_t>(j)]) {
+          col_score[static_cast<std::size_t>(j)] = v;
+          col_best[static_cast<std::size_t>(j)] = i;
+        }
+      }
+    }
+  }
+  return {tally(a, b, row_score, row_best), tally(b, a, col_score, col_best)};
 }
 
 std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<float>>& novelty,

@@ -72,6 +72,15 @@ ConsensusSamples consensus_samples(const LocalSignatures& local, const std::vect
 // B, tallied by segment. One thread. Throws InputError for signatures of other settings.
 SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSamples& b);
 
+// Both directions of a pair from one pass over its correspondences (the correspondence of two
+// samples is symmetric): the same results as segment_affinity(a, b) and segment_affinity(b, a)
+// at half their cost. One thread. Throws InputError for signatures of other settings.
+struct SegmentAffinityPair {
+  SegmentAffinity ab;  // A's segments to B's
+  SegmentAffinity ba;  // B's segments to A's
+};
+SegmentAffinityPair segment_affinities(const ConsensusSamples& a, const ConsensusSamples& b);
+
 // Blended novelty. novelty[k][s]: segment s of model k (>= 0, higher: more likely missing from
 // the query, 0 for what the query evidently has). affinity(a, b) for a != b gives A's
 // correspondence to B, or null when the pair does not take part. Returns, per model and

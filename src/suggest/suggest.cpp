@@ -338,15 +338,16 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, k, [&](std::size_t i) { early[i] = work_on(walk[i]); }, tbb::simple_partitioner());
     });
-    std::vector<std::pair<std::size_t, std::size_t>> pairs;
+    std::vector<std::pair<std::size_t, std::size_t>> pairs;  // unordered: (a, b) makes (b, a) too
     for (std::size_t a = 0; a < k; ++a)
-      for (std::size_t b = 0; b < k; ++b)
-        if (a != b && !early[a].unusable && !early[b].unusable) pairs.push_back({a, b});
+      for (std::size_t b = a + 1; b < k; ++b)
+        if (!early[a].unusable && !early[b].unusable) pairs.push_back({a, b});
     std::vector<std::shared_ptr<const SegmentAffinity>> affinity(k * k);
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, pairs.size(), [&](std::size_t p) {
         const auto [a, b] = pairs[p];
         affinity[a * k + b] = library.affinity(walk[a], walk[b], cons.stride);
+        affinity[b * k + a] = library.affinity(walk[b], walk[a], cons.stride);
       }, tbb::simple_partitioner());
     });
     std::vector<std::vector<float>> novelty(k);

@@ -81,9 +81,13 @@ std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b,
   };
   const auto sa = subsample(a), sb = subsample(b);
   if (!sa || !sb || !sa->local.compatible(sb->local)) return nullptr;
-  auto made = std::make_shared<const SegmentAffinity>(segment_affinity(*sa, *sb));
+  // Both directions come from one pass; the other is kept for when it is asked for.
+  SegmentAffinityPair both = segment_affinities(*sa, *sb);
+  auto made = std::make_shared<const SegmentAffinity>(std::move(both.ab));
+  auto back = std::make_shared<const SegmentAffinity>(std::move(both.ba));
   std::lock_guard lock(affinities_->mutex);
-  if (affinities_->kept.size() >= kMaxKeptAffinities) return made;
+  if (affinities_->kept.size() + 2 > kMaxKeptAffinities) return made;
+  affinities_->kept.emplace(key(static_cast<std::uint64_t>(b), static_cast<std::uint64_t>(a)), std::move(back));
   return affinities_->kept.emplace(pair, std::move(made)).first->second;
 }
 

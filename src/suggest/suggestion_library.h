@@ -73,9 +73,10 @@ class SuggestionLibrary {
   // kept signatures). Safe from several threads at once.
   std::shared_ptr<const RemovalSignatures> removal(int i, const RemovalOptions& options) const;
   // Segment correspondence of model a to model b on every stride-th sample (the consensus of
-  // suggest/consensus.h): query independent, so made once per pair and kept (up to
-  // kMaxKeptAffinities pairs; past that made anew each time). Null when either model has no
-  // usable local signatures or segments. Safe from several threads at once.
+  // suggest/consensus.h): query independent, so made once per pair, together with (b, a) from
+  // the same pass, and kept (up to kMaxKeptAffinities pairs; past that made anew each time).
+  // Null when either model has no usable local signatures or segments. Safe from several
+  // threads at once.
   std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 

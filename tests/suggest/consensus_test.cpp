@@ -80,6 +80,28 @@ TEST(Consensus, AModelCorrespondsToItselfSegmentBySegment) {
   EXPECT_EQ(segment_affinity(c, ConsensusSamples{}).agreement, 0.0f);  // nothing to match: empty tally
 }
 
+TEST(Consensus, OnePassGivesBothDirectionsOfAPair) {
+  // Different sample counts, so rows and columns cannot be confused.
+  const ConsensusSamples a = samples_of(models()[0], 4), b = samples_of(models()[2], 5);
+  ASSERT_NE(a.local.size(), b.local.size());
+  const SegmentAffinityPair both = segment_affinities(a, b);
+  const SegmentAffinity ab = segment_affinity(a, b), ba = segment_affinity(b, a);
+  EXPECT_EQ(both.ab.rows, ab.rows);
+  EXPECT_EQ(both.ab.cols, ab.cols);
+  EXPECT_EQ(both.ba.rows, ba.rows);
+  EXPECT_EQ(both.ba.cols, ba.cols);
+  ASSERT_EQ(both.ab.share.size(), ab.share.size());
+  ASSERT_EQ(both.ba.share.size(), ba.share.size());
+  for (std::size_t i = 0; i < ab.share.size(); ++i) EXPECT_NEAR(both.ab.share[i], ab.share[i], 1e-6f) << i;
+  for (std::size_t i = 0; i < ba.share.size(); ++i) EXPECT_NEAR(both.ba.share[i], ba.share[i], 1e-6f) << i;
+  EXPECT_NEAR(both.ab.agreement, ab.agreement, 1e-6f);
+  EXPECT_NEAR(both.ba.agreement, ba.agreement, 1e-6f);
+  EXPECT_NE(both.ab.agreement, both.ba.agreement);  // the directions differ
+  const SegmentAffinityPair none = segment_affinities(a, ConsensusSamples{});
+  EXPECT_EQ(none.ab.agreement, 0.0f);
+  EXPECT_EQ(none.ab.rows, a.num_segments);
+}
+
 namespace {
 
 // Affinity of a model of `rows` segments to one of `cols` segments, segment s mapping wholly
@@ -179,7 +201,12 @@ TEST(Consensus, TheLibraryKeepsEachPairOnce) {
   ASSERT_NE(first, nullptr);
   EXPECT_EQ(lib.affinity(0, 1, 6), first);  // kept
   EXPECT_NE(lib.affinity(0, 1, 3), first);  // another stride is another pair
-  EXPECT_NE(lib.affinity(1, 0, 6), first);
+  const auto back = lib.affinity(1, 0, 6);  // made with (0, 1) and kept
+  EXPECT_NE(back, first);
+  EXPECT_EQ(lib.affinity(1, 0, 6), back);
+  const SegmentAffinity reverse = segment_affinity(samples_of(models()[1], 6), samples_of(models()[0], 6));
+  ASSERT_EQ(back->share.size(), reverse.share.size());
+  for (std::size_t i = 0; i < reverse.share.size(); ++i) EXPECT_NEAR(back->share[i], reverse.share[i], 1e-6f) << i;
   const SegmentAffinity direct = segment_affinity(samples_of(models()[0], 6), samples_of(models()[1], 6));
   EXPECT_EQ(first->share, direct.share);
   EXPECT_FLOAT_EQ(first->agreement, direct.agreement);
