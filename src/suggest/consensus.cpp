@@ -98,6 +98,28 @@ SegmentAffinityPair segment_affinities(const ConsensusSamples& a, const Consensu
   return {tally(a, b, row_score, row_best), tally(b, a, col_score, col_best)};
 }
 
+SegmentAffinity shape_weighted(const SegmentAffinity& affinity, const std::vector<Signature>& shapes_a,
+                               const std::vector<Signature>& shapes_b, float power) {
+  SegmentAffinity r = affinity;
+  if (static_cast<int>(shapes_a.size()) != r.rows || static_cast<int>(shapes_b.size()) + 1 != r.cols || !(power > 0)) return r;
+  for (int s = 0; s < r.rows; ++s) {
+    float* row = r.share.data() + static_cast<std::size_t>(s) * static_cast<std::size_t>(r.cols);
+    const Signature& sa = shapes_a[static_cast<std::size_t>(s)];
+    float sum = 0;
+    for (int t = 0; t < r.cols; ++t) {
+      if (t + 1 < r.cols && row[t] > 0) {
+        const Signature& sb = shapes_b[static_cast<std::size_t>(t)];
+        const float sim = !sa.empty() && !sb.empty() && sa.compatible(sb) ? signature_similarity(sa, sb) : 0.5f;
+        row[t] *= std::pow(std::max(sim, 1e-3f), power);
+      }
+      sum += row[t];
+    }
+    if (sum > 0)
+      for (int t = 0; t < r.cols; ++t) row[t] /= sum;
+  }
+  return r;
+}
+
 std::vector<std::vector<float>> consensus_novelty(const std::vector<std::vector<float>>& novelty,
                                                   const std::function<const SegmentAffinity*(int a, int b)>& affinity,
                                                   const ConsensusOptions& o) {

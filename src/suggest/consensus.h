@@ -10,6 +10,7 @@
 #include <functional>
 #include <vector>
 
+#include "descriptors/histogram_pyramid.h"
 #include "descriptors/local_signature.h"
 
 namespace inspire {
@@ -43,6 +44,8 @@ struct ConsensusOptions {
                                // median 0.55, other classes 0.46)
   int min_partners = 4;        // a model with fewer partners agreeing that well keeps its own
                                // order (a small library has few models of each kind)
+  float shape_power = 2;       // a counterpart's share is weighted by (the two segments' shape
+                               // similarity)^shape_power (shape_weighted; 0: off)
 };
 
 // How the segments of model A correspond to those of model B.
@@ -80,6 +83,14 @@ struct SegmentAffinityPair {
   SegmentAffinity ba;  // B's segments to A's
 };
 SegmentAffinityPair segment_affinities(const ConsensusSamples& a, const ConsensusSamples& b);
+
+// `affinity` (A to B) with each share of a segment s of A in a segment t of B multiplied by
+// (signature_similarity of their segment shapes)^power, 0.5 for a segment without a shape, and
+// each row normalized again; the share outside B's segments is not weighted. shapes_a and
+// shapes_b: SuggestionLibrary::segment_shapes of A and B (one per segment); an affinity of other
+// sizes comes back as it is.
+SegmentAffinity shape_weighted(const SegmentAffinity& affinity, const std::vector<Signature>& shapes_a,
+                               const std::vector<Signature>& shapes_b, float power);
 
 // Blended novelty. novelty[k][s]: segment s of model k (>= 0, higher: more likely missing from
 // the query, 0 for what the query evidently has). affinity(a, b) for a != b gives A's

@@ -109,18 +109,6 @@ std::vector<float> segment_means(const CorrespondenceResult& cr, int nq, const S
 
 }  // namespace
 
-Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
-  std::vector<int> idx;
-  for (int i = 0; i < samples.size(); ++i)
-    if (sample_segment[static_cast<std::size_t>(i)] == segment) idx.push_back(i);
-  if (idx.size() < 2) return {};
-  D3Options o;
-  o.bins = 16;  // segments have few samples: a coarser base keeps the histogram populated
-  o.distance_normalization = DistanceNormalization::kMaxPairwise;  // shape, not size or place
-  o.parallel = false;
-  return d3_signature(sample_subset(samples, idx), o);
-}
-
 RemovalOptions removal_options(const SuggestOptions& o) {
   RemovalOptions r;
   r.stride = o.removal_stride;
@@ -184,8 +172,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   for (const auto* list : {&o.more_like, &o.fewer_like})
     for (const std::string& id : *list) {
       const auto [mi, seg] = parse_suggestion_id(id, library);
-      const SuggestionModel& m = library.model(mi);
-      (list == &o.more_like ? fb.liked : fb.disliked).push_back(segment_signature(m.samples, m.sample_segment, seg));
+      (list == &o.more_like ? fb.liked : fb.disliked).push_back(library.segment_shapes(mi)[static_cast<std::size_t>(seg)]);
     }
   if (library.size() == 0) {
     result.reason = "the library has no models with segments and local signatures";
@@ -317,13 +304,13 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   // The candidates of a model in their final order, with the signatures of those that can make
   // the page (a few spare for duplicates).
   auto finish = [&](ModelWork& w, int mi) {
-    const SuggestionModel& m = library.model(mi);
+    const std::vector<Signature>& shapes = library.segment_shapes(mi);
     std::stable_sort(w.scored.begin(), w.scored.end(), [](const SegmentScore& a, const SegmentScore& b) { return a.order > b.order; });
     const std::size_t keep = static_cast<std::size_t>(std::max(0, o.max_per_model)) + 4;
     for (const SegmentScore& c : w.scored) {
       if (w.cands.size() >= keep) break;
       if (!(c.relative < o.relative_threshold)) continue;
-      Candidate cand{c.score, c.relative, c.segment, segment_signature(m.samples, m.sample_segment, c.segment)};
+      Candidate cand{c.score, c.relative, c.segment, shapes[static_cast<std::size_t>(c.segment)]};
       if (!cand.signature.empty()) w.cands.push_back(std::move(cand));
     }
   };
@@ -355,8 +342,19 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       novelty[i].assign(static_cast<std::size_t>(early[i].unusable ? 0 : library.model(walk[i]).num_segments), 0.0f);
       for (const SegmentScore& c : early[i].scored) novelty[i][static_cast<std::size_t>(c.segment)] = c.order;
     }
-    const auto blended = consensus_novelty(novelty, [&](int a, int b) {
-      return affinity[static_cast<std::size_t>(a) * k + static_cast<std::size_t>(b)].get();
+    // Counterparts weighted by how alike the two segments' shapes are (ConsensusOptions::shape_power).
+    std::vector<SegmentAffinity> shaped(cons.shape_power > 0 ? k * k : 0);
+    if (!shaped.empty())
+      arena.execute([&] {
+        tbb::parallel_for(std::size_t{0}, k * k, [&](std::size_t p) {
+          if (const SegmentAffinity* af = affinity[p].get())
+            shaped[p] = shape_weighted(*af, library.segment_shapes(walk[p / k]), library.segment_shapes(walk[p % k]), cons.shape_power);
+        });
+      });
+    const auto blended = consensus_novelty(novelty, [&](int a, int b) -> const SegmentAffinity* {
+      const std::size_t p = static_cast<std::size_t>(a) * k + static_cast<std::size_t>(b);
+      if (!affinity[p]) return nullptr;
+      return shaped.empty() ? affinity[p].get() : &shaped[p];
     }, cons);
     for (std::size_t i = 0; i < k; ++i)
       for (SegmentScore& c : early[i].scored) c.order = blended[i][static_cast<std::size_t>(c.segment)];

@@ -14,6 +14,7 @@
 #include "library/analyze.h"
 #include "search/correspondence.h"
 #include "suggest/consensus.h"
+#include "suggest/segment_signature.h"
 #include "suggest/suggestion_library.h"
 
 namespace inspire {
@@ -228,9 +229,5 @@ std::vector<float> removal_gains(const SampleSet& query, const SuggestionModel& 
 // The removal signatures' settings that `options` implies (removal_stride and the eligible
 // segment shares): what removal_gains and SuggestionLibrary::removal are asked for.
 RemovalOptions removal_options(const SuggestOptions& options);
-
-// D3 signature of the samples of one segment (distances normalized by the segment's own
-// extent), used to compare suggestions with each other.
-Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment);
 
 }  // namespace inspire

@@ -8,6 +8,7 @@
 #include "library/model_blobs.h"
 #include "library/segment_labels.h"
 #include "sampling/sample_blob.h"
+#include "suggest/segment_signature.h"
 
 namespace inspire {
 
@@ -20,6 +21,11 @@ struct SuggestionLibrary::Lazy {
 struct SuggestionLibrary::Removal {
   std::unique_ptr<std::once_flag[]> once;                        // per model
   std::vector<std::shared_ptr<const RemovalSignatures>> kept;    // per model: read at load, or set once under once[i]
+};
+
+struct SuggestionLibrary::Shapes {
+  std::unique_ptr<std::once_flag[]> once;  // per model
+  std::vector<std::vector<Signature>> kept;  // per model, set once under once[i]
 };
 
 struct SuggestionLibrary::Affinities {
@@ -52,6 +58,16 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     without_removal_ += removal_->kept[k] == nullptr;
   }
   affinities_ = std::make_unique<Affinities>();
+  shapes_ = std::make_unique<Shapes>(Shapes{std::make_unique<std::once_flag[]>(n), std::vector<std::vector<Signature>>(n)});
+}
+
+const std::vector<Signature>& SuggestionLibrary::segment_shapes(int i) const {
+  const auto k = static_cast<std::size_t>(i);
+  std::call_once(shapes_->once[k], [&] {
+    const SuggestionModel& m = models_[k];
+    shapes_->kept[k] = segment_signatures(m.samples, m.sample_segment, m.num_segments);
+  });
+  return shapes_->kept[k];
 }
 
 std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b, int stride) const {

@@ -41,8 +41,8 @@ struct SuggestionLibraryOptions {
 
 // Owns all models' data (and, when lazy, its own read-only handle on the library file, which
 // must stay in place while the library is used). Immutable after construction except for the
-// lazily loaded local signatures and the removal signatures, each made once under
-// std::call_once, and the kept model-to-model affinities (under a mutex): every const method
+// lazily loaded local signatures, the removal signatures and the segment shapes, each made once
+// under std::call_once, and the kept model-to-model affinities (under a mutex): every const method
 // is safe from several threads at once.
 class SuggestionLibrary {
  public:
@@ -78,6 +78,9 @@ class SuggestionLibrary {
   // Null when either model has no usable local signatures or segments. Safe from several
   // threads at once.
   std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride) const;
+  // segment_signatures (suggest/segment_signature.h) of model i, one per segment: made on first
+  // use and kept (about 1 ms and a few KB a model). Safe from several threads at once.
+  const std::vector<Signature>& segment_shapes(int i) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 
  private:
@@ -90,6 +93,8 @@ class SuggestionLibrary {
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
   struct Removal;                  // removal(): per-model once flags and kept signatures
   std::unique_ptr<Removal> removal_;
+  struct Shapes;                  // segment_shapes(): per-model once flags and kept signatures
+  std::unique_ptr<Shapes> shapes_;
   struct Affinities;                  // affinity(): kept pairs and each model's subsampled signatures
   std::unique_ptr<Affinities> affinities_;
 };

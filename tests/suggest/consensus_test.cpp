@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "library/analyze.h"
+#include "suggest/segment_signature.h"
 #include "suggest/suggestion_library.h"
 #include "synth/generator.h"
 
@@ -172,6 +173,40 @@ TEST(Consensus, NoveltyIsBlendedWithTheCounterpartsInOtherModels) {
   EXPECT_EQ(consensus_novelty(novelty, [&](int, int) { return &wrong; }, o), novelty);
 }
 
+TEST(Consensus, ShapeWeightingFavoursCounterpartsOfTheSameShape) {
+  // Model A's segment 0 lands half in B's segment 0 (a shape like it) and half in B's segment 1
+  // (another shape); its segment 1 lands wholly outside B's segments.
+  const Analyzed& m = models()[0];
+  const std::vector<Signature> own = segment_signatures(m.a.samples, m.a.segments.sample_segment, m.segments);
+  ASSERT_GE(own.size(), 2u);
+  int other = -1;  // the segment least like segment 0
+  float least = 2;
+  for (int s = 1; s < m.segments; ++s) {
+    const float sim = signature_similarity(own[0], own[static_cast<std::size_t>(s)]);
+    if (sim < least) least = sim, other = s;
+  }
+  ASSERT_LT(least, 0.95f);
+  const std::vector<Signature> a = {own[0], own[0]}, b = {own[0], own[static_cast<std::size_t>(other)]};
+  SegmentAffinity af;
+  af.rows = 2;
+  af.cols = 3;
+  af.agreement = 0.7f;
+  af.share = {0.5f, 0.5f, 0.0f, 0.0f, 0.0f, 1.0f};
+  const SegmentAffinity w = shape_weighted(af, a, b, 2);
+  EXPECT_EQ(w.agreement, af.agreement);
+  EXPECT_NEAR(w.at(0, 0) + w.at(0, 1) + w.at(0, 2), 1.0f, 1e-5f);
+  EXPECT_GT(w.at(0, 0), w.at(0, 1));
+  EXPECT_NEAR(w.at(0, 0) / w.at(0, 1), 1.0f / (least * least), 1e-3f);
+  EXPECT_EQ(w.at(1, 2), 1.0f);  // outside B's segments: not weighted
+  // A higher power favours the like shape more; power 0 or shapes of other counts change nothing.
+  EXPECT_GT(shape_weighted(af, a, b, 4).at(0, 0), w.at(0, 0));
+  EXPECT_EQ(shape_weighted(af, a, b, 0).share, af.share);
+  EXPECT_EQ(shape_weighted(af, {own[0]}, b, 2).share, af.share);
+  // A segment without a shape counts as half alike.
+  const SegmentAffinity blank = shape_weighted(af, a, {own[0], Signature()}, 1);
+  EXPECT_NEAR(blank.at(0, 0) / blank.at(0, 1), 2.0f, 1e-3f);
+}
+
 TEST(Consensus, TheLibraryKeepsEachPairOnce) {
   std::vector<ModelRecord> records;
   std::vector<Signature> d3, d2;
@@ -211,4 +246,13 @@ TEST(Consensus, TheLibraryKeepsEachPairOnce) {
   EXPECT_EQ(first->share, direct.share);
   EXPECT_FLOAT_EQ(first->agreement, direct.agreement);
   EXPECT_EQ(lib.affinity(0, 2, 6), nullptr);  // no segments: no affinity
+  // Segment shapes are made once per model, the same as segment_signature's.
+  const std::vector<Signature>& shapes = lib.segment_shapes(0);
+  ASSERT_EQ(static_cast<int>(shapes.size()), models()[0].segments);
+  EXPECT_EQ(&lib.segment_shapes(0), &shapes);
+  for (int s = 0; s < models()[0].segments; ++s)
+    EXPECT_EQ(signature_similarity(shapes[static_cast<std::size_t>(s)],
+                                   segment_signature(models()[0].a.samples, models()[0].a.segments.sample_segment, s)),
+              1.0f) << s;
+  EXPECT_TRUE(lib.segment_shapes(2).empty());  // no segments
 }
