@@ -16,8 +16,15 @@
 namespace inspire {
 
 // Measured on LPSB part completion (304 models, suggest defaults otherwise), hit@4 / hit@12 /
-// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763; on 0.718 / 0.860 / 0.771 (median page
-// 0.52 s with the pairs kept); without min_partners 0.716 / 0.859 / 0.775, without
+// novelty@12. All 1056 tests: off 0.720 / 0.865 / 0.763; on 0.724 / 0.861 / 0.777 (median page
+// 0.55 s with the pairs kept); without the shape weighting (shape_power 0) 0.718 / 0.860 / 0.771.
+// shape_power on 300 tests (0: 0.717 / 0.867 / 0.766): 1 0.720 / 0.867 / 0.768, 2 0.720 / 0.867 /
+// 0.770, 3 0.717 / 0.867 / 0.771, 6 0.723 / 0.867 / 0.775, 10 0.717 / 0.863 / 0.774.
+// Sharpening the counterparts otherwise lost hits: the geometric mean of a pair's two directions
+// 0.713 / 0.853 / 0.766 (300 tests, no shape weighting), a refinement through third models
+// 0.65 / 0.80 / 0.785 (100 tests, shape_power 2 0.68 / 0.83 / 0.783); stride 18 0.65 / 0.81 /
+// 0.770 (100 tests, no shape weighting: 0.68 / 0.83 / 0.778). The rest was measured without the
+// shape weighting: all 1056 tests without min_partners 0.716 / 0.859 / 0.775, without
 // min_agreement either 0.712 / 0.860 / 0.773. Those two are for small libraries: on the
 // 57-model subset of the real-data floor test (3 models per class, 24 tests) hit@12 / hit@4
 // are 17 / 15 of 24 off and on, 15 / 11 without min_partners (16 / 14 with 3), 13 / 10 without
@@ -44,7 +51,7 @@ struct ConsensusOptions {
                                // median 0.55, other classes 0.46)
   int min_partners = 4;        // a model with fewer partners agreeing that well keeps its own
                                // order (a small library has few models of each kind)
-  float shape_power = 2;       // a counterpart's share is weighted by (the two segments' shape
+  float shape_power = 6;       // a counterpart's share is weighted by (the two segments' shape
                                // similarity)^shape_power (shape_weighted; 0: off)
 };
 
