@@ -13,8 +13,7 @@
 #include <tbb/task_arena.h>
 
 #include "core/error.h"
-#include "descriptors/d3.h"
-#include "sampling/sample_surface.h"
+#include "library/removal_d3.h"
 
 namespace inspire {
 
