@@ -1,10 +1,12 @@
-// Global signature benchmarks: D3 / D2 build time for 3000 samples, one D3 compare, and a scan
-// of 1,193 stored D3 signatures (the paper's library size; brief targets: compare <= 5 us,
-// scan <= 10 ms, one core).
+// Global signature benchmarks: D3 / D2 build time for 3000 samples, one D3 compare, the segment
+// shapes of one model, and a scan of 1,193 stored D3 signatures (the paper's library size; brief
+// targets: compare <= 5 us, scan <= 10 ms, one core).
 //
 // Uses real shapes from the labeled library (build/data/lpsb, or $INSPIRE_LPSB) when present:
 // loaded, normalized to the unit cube, 3000 samples, real SDF. Otherwise a synthetic shape.
 // Also reports level-0 occupancy (share of non-zero D3 bins) and blob sizes as counters.
+#include <algorithm>
+
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -19,6 +21,7 @@
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "suggest/segment_signature.h"
 
 namespace inspire {
 namespace {
@@ -108,6 +111,22 @@ void BM_D3BuildSubsampled(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(compute_d3(s, o));
 }
 BENCHMARK(BM_D3BuildSubsampled)->ArgName("max_pairs")->Arg(500000)->Unit(benchmark::kMillisecond);
+
+// The segment shapes of one model (SuggestionLibrary::segment_shapes), its samples cut into 8
+// slabs along x as stand-in segments.
+void BM_SegmentShapes(benchmark::State& state) {
+  const SampleSet& s = shapes()[0];
+  const float lo = s.P.col(0).minCoeff(), hi = s.P.col(0).maxCoeff();
+  std::vector<int> label(static_cast<std::size_t>(s.size()));
+  for (int i = 0; i < s.size(); ++i)
+    label[static_cast<std::size_t>(i)] = std::clamp(static_cast<int>((s.P(i, 0) - lo) / (hi - lo + 1e-6f) * 8.0f), 0, 7);
+  for (auto _ : state) benchmark::DoNotOptimize(segment_signatures(s, label, 8));
+  std::size_t bytes = 0;
+  for (const Signature& g : segment_signatures(s, label, 8)) bytes += g.to_bytes().size();
+  state.counters["samples"] = s.size();
+  state.counters["bytes"] = static_cast<double>(bytes);
+}
+BENCHMARK(BM_SegmentShapes)->Unit(benchmark::kMillisecond);
 
 void BM_D2Build(benchmark::State& state) {
   const SampleSet& s = shapes()[0];

@@ -79,7 +79,8 @@ class SuggestionLibrary {
   // threads at once.
   std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride) const;
   // segment_signatures (suggest/segment_signature.h) of model i, one per segment: made on first
-  // use and kept (about 1 ms and a few KB a model). Safe from several threads at once.
+  // use and kept (3000 samples in 8 segments: about 8 ms of one core and 57 KB serialized,
+  // signature_bench BM_SegmentShapes). Safe from several threads at once.
   const std::vector<Signature>& segment_shapes(int i) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 
