@@ -9,6 +9,7 @@ namespace inspire {
 
 namespace {
 
+// D3 of the samples idx (fewer than 2: empty).
 Signature subset_signature(const SampleSet& samples, const std::vector<int>& idx) {
   if (idx.size() < 2) return {};
   D3Options o;
@@ -19,13 +20,6 @@ Signature subset_signature(const SampleSet& samples, const std::vector<int>& idx
 }
 
 }  // namespace
-
-Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment) {
-  std::vector<int> idx;
-  for (int i = 0; i < samples.size() && i < static_cast<int>(sample_segment.size()); ++i)
-    if (sample_segment[static_cast<std::size_t>(i)] == segment) idx.push_back(i);
-  return subset_signature(samples, idx);
-}
 
 std::vector<Signature> segment_signatures(const SampleSet& samples, const std::vector<int>& sample_segment, int num_segments) {
   std::vector<std::vector<int>> idx(static_cast<std::size_t>(std::max(0, num_segments)));

@@ -10,12 +10,10 @@
 
 namespace inspire {
 
-// D3 signature (descriptors/d3.h, 16 bins) of the samples of one segment, distances normalized
-// by the segment's own extent: its shape, not its size or place. samples: N samples;
-// sample_segment: N labels. Empty for a segment of fewer than 2 samples.
-Signature segment_signature(const SampleSet& samples, const std::vector<int>& sample_segment, int segment);
-
-// segment_signature of every segment 0 .. num_segments - 1, in one pass over the labels.
+// D3 signature (descriptors/d3.h, 16 bins) of the samples of each segment 0 .. num_segments - 1,
+// distances normalized by the segment's own extent: its shape, not its size or place.
+// samples: N samples; sample_segment: N labels (others than 0 .. num_segments - 1 belong to no
+// segment). Returns num_segments signatures, empty for a segment of fewer than 2 samples.
 std::vector<Signature> segment_signatures(const SampleSet& samples, const std::vector<int>& sample_segment, int num_segments);
 
 }  // namespace inspire

@@ -14,7 +14,6 @@
 #include "library/analyze.h"
 #include "search/correspondence.h"
 #include "suggest/consensus.h"
-#include "suggest/segment_signature.h"
 #include "suggest/suggestion_library.h"
 
 namespace inspire {

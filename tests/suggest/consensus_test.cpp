@@ -246,13 +246,13 @@ TEST(Consensus, TheLibraryKeepsEachPairOnce) {
   EXPECT_EQ(first->share, direct.share);
   EXPECT_FLOAT_EQ(first->agreement, direct.agreement);
   EXPECT_EQ(lib.affinity(0, 2, 6), nullptr);  // no segments: no affinity
-  // Segment shapes are made once per model, the same as segment_signature's.
+  // Segment shapes are made once per model, the same as segment_signatures'.
   const std::vector<Signature>& shapes = lib.segment_shapes(0);
   ASSERT_EQ(static_cast<int>(shapes.size()), models()[0].segments);
   EXPECT_EQ(&lib.segment_shapes(0), &shapes);
+  const std::vector<Signature> direct_shapes =
+      segment_signatures(models()[0].a.samples, models()[0].a.segments.sample_segment, models()[0].segments);
   for (int s = 0; s < models()[0].segments; ++s)
-    EXPECT_EQ(signature_similarity(shapes[static_cast<std::size_t>(s)],
-                                   segment_signature(models()[0].a.samples, models()[0].a.segments.sample_segment, s)),
-              1.0f) << s;
+    EXPECT_EQ(signature_similarity(shapes[static_cast<std::size_t>(s)], direct_shapes[static_cast<std::size_t>(s)]), 1.0f) << s;
   EXPECT_TRUE(lib.segment_shapes(2).empty());  // no segments
 }
