@@ -79,7 +79,8 @@ struct ConsensusSamples {
 ConsensusSamples consensus_samples(const LocalSignatures& local, const std::vector<int>& segment, int num_segments, int stride);
 
 // Exact correspondence (descriptors/local_signature.h's pyramid matches) of every sample of A to
-// B, tallied by segment. One thread. Throws InputError for signatures of other settings.
+// B, tallied by segment. One thread. Throws InputError for signatures of other settings. The
+// one-way reference (tests, benchmarks); the library makes pairs with segment_affinities.
 SegmentAffinity segment_affinity(const ConsensusSamples& a, const ConsensusSamples& b);
 
 // Both directions of a pair from one pass over its correspondences (the correspondence of two
