@@ -312,6 +312,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       Candidate cand{c.score, c.relative, c.segment, shapes[static_cast<std::size_t>(c.segment)]};
       if (!cand.signature.empty()) w.cands.push_back(std::move(cand));
     }
+    // No clearly missing part (SuggestOptions::model_threshold): the model gives nothing.
+    if (!w.cands.empty() && !(w.cands.front().relative < o.model_threshold)) w.cands.clear();
   };
   // Cross-model consensus (suggest/consensus.h) over the first models of the walk: their
   // segment scores are made up front, and each segment's order is blended with its

@@ -363,6 +363,49 @@ TEST(Suggest, AModelWhoseBestCandidateRepeatsAnEarlierSuggestionGivesNothing) {
   EXPECT_NE(r_off.suggestions[0].segment, r_off.suggestions[1].segment);
 }
 
+TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
+  // SuggestOptions::model_threshold: a model gives suggestions only when its most novel
+  // candidate (the first of its report's segment scores below relative_threshold) is below it.
+  // The threshold is put between the models' own first candidates, so some give and some do not.
+  const Built& b = library();
+  const int chair = 3;  // Airplane x3, then Chair x3
+  const Mesh q = without_label(b.meshes[chair], b.labels[chair], "leg");
+  SuggestOptions o;
+  o.models = 6;
+  o.lambda = 1.0f;
+  o.model_threshold = 1.0f;  // off
+  auto front = [&](const SuggestModelReport& mr) {
+    for (const SegmentScore& sc : mr.segment_scores)
+      if (sc.relative < o.relative_threshold) return sc.relative;
+    return -1.0f;
+  };
+  const SuggestResult all = suggest_for(q, o);
+  float lo = 2, hi = -1;
+  for (const SuggestModelReport& mr : all.models)
+    if (mr.suggestions > 0) {
+      lo = std::min(lo, front(mr));
+      hi = std::max(hi, front(mr));
+    }
+  ASSERT_LT(lo, hi) << "the models' most novel candidates should differ";
+  o.model_threshold = 0.5f * (lo + hi);
+  const SuggestResult r = suggest_for(q, o);
+  int gave = 0, rejected = 0;
+  for (const SuggestModelReport& mr : r.models) {
+    const float f = front(mr);
+    if (f < 0 || !mr.repeats.empty()) continue;
+    if (f >= o.model_threshold) {
+      EXPECT_EQ(mr.suggestions, 0) << "model " << mr.model_index << " first candidate " << f;
+      ++rejected;
+    } else {
+      EXPECT_GT(mr.suggestions, 0) << "model " << mr.model_index << " first candidate " << f;
+      ++gave;
+    }
+  }
+  EXPECT_GT(gave, 0);
+  EXPECT_GT(rejected, 0);
+  for (const Suggestion& s : r.suggestions) EXPECT_LT(1.0f - s.novelty, o.relative_threshold);
+}
+
 TEST(Suggest, BadIdsAndEmptyLibrary) {
   const Built& b = library();
   EXPECT_THROW(parse_suggestion_id("nonsense", *b.library), InputError);
