@@ -45,10 +45,10 @@ struct SuggestOptions {
   // relative_threshold. Measured on all 1056 LPSB part-completion tests, hit@4 / hit@12 /
   // novelty@12: off 0.724 / 0.861 / 0.777, 0.6 0.729 / 0.864 / 0.781 (run). Replayed from a
   // walk of 20 models: 0.8 0.728 / 0.862 / 0.779; 0.7 0.727 / 0.861 / 0.780; 0.5 0.732 / 0.863
-  // / 0.780; 0.45 0.728 / 0.863 / 0.779; each half of the tests alone gains with 0.6. Rejecting
-  // models for a negative removal gain of their first candidate as well buys novelty with hits
-  // (gain < 0: 0.716 / 0.844 / 0.789), for a small lead of the first candidate over the second
-  // (order gap < 0.1: 0.703 / 0.848 / 0.783).
+  // / 0.780; 0.45 0.728 / 0.863 / 0.779; each half of the tests alone gains with 0.6. Also
+  // rejecting models (with 0.6) for a negative removal gain of their first candidate buys
+  // novelty with hits (0.715 / 0.844 / 0.791), as does a small lead of the first candidate over
+  // the second (order gap < 0.1: 0.703 / 0.848 / 0.783).
   float model_threshold = 0.6f;
   // Samples whose best query sample is better matched by a sample of another segment (the
   // query's part "belongs" to that segment) count score * (score / owner's score)^claim_power
