@@ -49,7 +49,7 @@ int run_suggest(const SuggestArgs& a) {
   const SuggestResult r = suggest(q, lib, so, [&](const SuggestModelReport& m, const std::vector<Suggestion>& s) {
     if (a.json) return;
     const ModelRecord& rec = lib.index().models()[static_cast<std::size_t>(m.model_index)];
-    const std::string why = m.repeats.empty() ? "" : ", its best repeats " + m.repeats;
+    const std::string why = !m.repeats.empty() ? ", its best repeats " + m.repeats : m.unclear ? ", nothing clearly missing" : "";
     std::fprintf(stderr, "  model %2d %-10s %-40s %d suggestion%s%s (%.0f ms)\n", m.model_rank, rec.class_name.c_str(),
                  fs::path(rec.path).filename().c_str(), m.suggestions, s.size() == 1 ? "" : "s", why.c_str(), m.ms);
   });

@@ -278,7 +278,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     std::string miss;
     int same_class = 0, with_part = 0;
     for (const SuggestModelReport& mr : r.models) {
-      if (mr.suggestions == 0 || lib_models[static_cast<std::size_t>(mr.model_index)].cls != m.cls) continue;
+      // Models turned down by SuggestOptions::model_threshold were retrieved: their misses are the threshold's.
+      if ((mr.suggestions == 0 && !mr.unclear) || lib_models[static_cast<std::size_t>(mr.model_index)].cls != m.cls) continue;
       ++same_class;
       const SuggestionModel& sm = library.model(mr.model_index);
       const Model& p = lib_models[static_cast<std::size_t>(mr.model_index)];
@@ -317,7 +318,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
           segs.push_back({{"segment", sc.segment}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
                           {"score", sc.score}, {"order", sc.order}, {"relative", sc.relative},
                           {"share", library.model(mr.model_index).segment_share[static_cast<std::size_t>(sc.segment)]}});
-        examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"repeats", mr.repeats}, {"segments", segs}});
+        examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"repeats", mr.repeats}, {"unclear", mr.unclear}, {"segments", segs}});
       }
       res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},
                            {"miss", miss}, {"models_examined", r.models.size()}, {"same_class_models", same_class},

@@ -40,9 +40,9 @@ struct SuggestionEvalResult {
   double index_s_per_model = 0;  // library analysis incl. segmentation and local signatures
   nlohmann::json per_class;   // {"Class": {"hit_at_4", "hit_at_12", "count"}}
   // Why tests missed, one count per missed test (hit@12): "retrieval" (no model of the query's
-  // class gave suggestions), "segmentation" (those that did have no segment whose majority
-  // label is the cut one), "threshold" (they have one, but it was not offered), "ranking" (it
-  // was offered below rank 12).
+  // class gave suggestions or was turned down by SuggestOptions::model_threshold),
+  // "segmentation" (those have no segment whose majority label is the cut one), "threshold"
+  // (they have one, but it was not offered), "ranking" (it was offered below rank 12).
   nlohmann::json misses;
   nlohmann::json tests;       // with per_test: [{"model", "class", "label", "hit_rank", "miss", ...}]
 };

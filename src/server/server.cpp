@@ -893,7 +893,7 @@ void Server::Impl::handle_suggestions(const httplib::Request& req, httplib::Resp
           const ModelRecord& rec = l.record(m.model_index);
           write("model", {{"library", l.name}, {"model_rank", m.model_rank}, {"model_id", rec.id},
                           {"model_name", fs::path(rec.path).filename().string()}, {"class", rec.class_name},
-                          {"ms", m.ms}, {"repeats", m.repeats}, {"suggestions", list}});
+                          {"ms", m.ms}, {"repeats", m.repeats}, {"unclear", m.unclear}, {"suggestions", list}});
         });
         int gave = 0;
         for (const auto& m : r.models) gave += m.suggestions > 0;

@@ -267,6 +267,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     std::vector<SegmentScore> scored;  // every eligible segment (SuggestModelReport::segment_scores)
     double ms = 0;
     int unusable = 0;  // 1: no segments, 2: local signatures missing or of other settings
+    bool unclear = false;  // candidates dropped by SuggestOptions::model_threshold
   };
   // Segment scores of one model (the correspondence, the part of the work that takes time).
   auto work_on = [&](int mi) {
@@ -313,7 +314,10 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       if (!cand.signature.empty()) w.cands.push_back(std::move(cand));
     }
     // No clearly missing part (SuggestOptions::model_threshold): the model gives nothing.
-    if (!w.cands.empty() && !(w.cands.front().relative < o.model_threshold)) w.cands.clear();
+    if (!w.cands.empty() && !(w.cands.front().relative < o.model_threshold)) {
+      w.cands.clear();
+      w.unclear = true;
+    }
   };
   // Cross-model consensus (suggest/consensus.h) over the first models of the walk: their
   // segment scores are made up front, and each segment's order is blended with its
@@ -416,6 +420,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       report.ms = w.ms;
       report.segment_scores = std::move(w.scored);
       report.top = w.top;
+      report.unclear = w.unclear;
       if (stream) stream(report, fresh);
       if (!fresh.empty()) ++giving;
       result.models.push_back(report);

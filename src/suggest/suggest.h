@@ -197,6 +197,9 @@ struct SuggestModelReport {
   // Id of the earlier suggestion that its most novel candidate duplicates, when it gave nothing
   // for that reason (SuggestOptions::skip_repeating_models); else empty.
   std::string repeats;
+  // True when it gave nothing because its most novel candidate was not below
+  // SuggestOptions::model_threshold (nothing clearly missing).
+  bool unclear = false;
 };
 
 struct SuggestResult {

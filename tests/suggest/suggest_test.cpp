@@ -380,6 +380,7 @@ TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
     return -1.0f;
   };
   const SuggestResult all = suggest_for(q, o);
+  for (const SuggestModelReport& mr : all.models) EXPECT_FALSE(mr.unclear) << "off, yet model " << mr.model_index;
   float lo = 2, hi = -1;
   for (const SuggestModelReport& mr : all.models)
     if (mr.suggestions > 0) {
@@ -395,9 +396,11 @@ TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
     if (f < 0 || !mr.repeats.empty()) continue;
     if (f >= o.model_threshold) {
       EXPECT_EQ(mr.suggestions, 0) << "model " << mr.model_index << " first candidate " << f;
+      EXPECT_TRUE(mr.unclear) << "model " << mr.model_index;
       ++rejected;
     } else {
       EXPECT_GT(mr.suggestions, 0) << "model " << mr.model_index << " first candidate " << f;
+      EXPECT_FALSE(mr.unclear) << "model " << mr.model_index;
       ++gave;
     }
   }
