@@ -338,8 +338,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, pairs.size(), [&](std::size_t p) {
         const auto [a, b] = pairs[p];
-        affinity[a * k + b] = library.affinity(walk[a], walk[b], cons.stride);
-        affinity[b * k + a] = library.affinity(walk[b], walk[a], cons.stride);
+        affinity[a * k + b] = library.affinity(walk[a], walk[b], cons.stride, cons.shape_power);
+        affinity[b * k + a] = library.affinity(walk[b], walk[a], cons.stride, cons.shape_power);
       }, tbb::simple_partitioner());
     });
     std::vector<std::vector<float>> novelty(k);
@@ -347,19 +347,10 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       novelty[i].assign(static_cast<std::size_t>(early[i].unusable ? 0 : library.model(walk[i]).num_segments), 0.0f);
       for (const SegmentScore& c : early[i].scored) novelty[i][static_cast<std::size_t>(c.segment)] = c.order;
     }
-    // Counterparts weighted by how alike the two segments' shapes are (ConsensusOptions::shape_power).
-    std::vector<SegmentAffinity> shaped(cons.shape_power > 0 ? k * k : 0);
-    if (!shaped.empty())
-      arena.execute([&] {
-        tbb::parallel_for(std::size_t{0}, k * k, [&](std::size_t p) {
-          if (const SegmentAffinity* af = affinity[p].get())
-            shaped[p] = shape_weighted(*af, library.segment_shapes(walk[p / k]), library.segment_shapes(walk[p % k]), cons.shape_power);
-        });
-      });
-    const auto blended = consensus_novelty(novelty, [&](int a, int b) -> const SegmentAffinity* {
-      const std::size_t p = static_cast<std::size_t>(a) * k + static_cast<std::size_t>(b);
-      if (!affinity[p]) return nullptr;
-      return shaped.empty() ? affinity[p].get() : &shaped[p];
+    // The kept pairs come weighted by how alike the two segments' shapes are
+    // (ConsensusOptions::shape_power).
+    const auto blended = consensus_novelty(novelty, [&](int a, int b) {
+      return affinity[static_cast<std::size_t>(a) * k + static_cast<std::size_t>(b)].get();
     }, cons);
     for (std::size_t i = 0; i < k; ++i)
       for (SegmentScore& c : early[i].scored) c.order = blended[i][static_cast<std::size_t>(c.segment)];

@@ -1,6 +1,7 @@
 #include "suggest/suggestion_library.h"
 
 #include <algorithm>
+#include <bit>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -28,9 +29,28 @@ struct SuggestionLibrary::Shapes {
   std::vector<std::vector<Signature>> kept;  // per model, set once under once[i]
 };
 
+namespace {
+
+// What a kept affinity was made for (SuggestionLibrary::affinity's arguments).
+struct PairKey {
+  int a = 0, b = 0, stride = 1;
+  float shape_power = 0;
+  bool operator==(const PairKey&) const = default;
+};
+
+struct PairKeyHash {
+  std::size_t operator()(const PairKey& k) const {
+    const std::uint64_t models = (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.a)) << 32) | static_cast<std::uint32_t>(k.b);
+    const std::uint64_t variant = (static_cast<std::uint64_t>(static_cast<std::uint32_t>(k.stride)) << 32) | std::bit_cast<std::uint32_t>(k.shape_power);
+    return std::hash<std::uint64_t>{}(models) ^ (std::hash<std::uint64_t>{}(variant) * 0x9e3779b97f4a7c15ull);
+  }
+};
+
+}  // namespace
+
 struct SuggestionLibrary::Affinities {
   std::mutex mutex;  // guards both maps
-  std::unordered_map<std::uint64_t, std::shared_ptr<const SegmentAffinity>> kept;  // (a, b, stride) -> affinity
+  std::unordered_map<PairKey, std::shared_ptr<const SegmentAffinity>, PairKeyHash> kept;  // affinity()'s arguments -> affinity
   std::unordered_map<std::uint64_t, std::shared_ptr<const ConsensusSamples>> samples;  // (model, stride) -> its subsample
 };
 
@@ -70,10 +90,10 @@ const std::vector<Signature>& SuggestionLibrary::segment_shapes(int i) const {
   return shapes_->kept[k];
 }
 
-std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b, int stride) const {
+std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b, int stride, float shape_power) const {
   stride = std::max(1, stride);
-  const auto key = [&](std::uint64_t x, std::uint64_t y) { return (x << 40) ^ (y << 16) ^ static_cast<std::uint64_t>(stride); };
-  const std::uint64_t pair = key(static_cast<std::uint64_t>(a), static_cast<std::uint64_t>(b));
+  if (!(shape_power > 0)) shape_power = 0;
+  const PairKey pair{a, b, stride, shape_power};
   {
     std::lock_guard lock(affinities_->mutex);
     if (auto it = affinities_->kept.find(pair); it != affinities_->kept.end()) return it->second;
@@ -99,11 +119,16 @@ std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b,
   if (!sa || !sb || !sa->local.compatible(sb->local)) return nullptr;
   // Both directions come from one pass; the other is kept for when it is asked for.
   SegmentAffinityPair both = segment_affinities(*sa, *sb);
+  if (shape_power > 0) {
+    const std::vector<Signature>&shapes_a = segment_shapes(a), &shapes_b = segment_shapes(b);
+    both.ab = shape_weighted(both.ab, shapes_a, shapes_b, shape_power);
+    both.ba = shape_weighted(both.ba, shapes_b, shapes_a, shape_power);
+  }
   auto made = std::make_shared<const SegmentAffinity>(std::move(both.ab));
   auto back = std::make_shared<const SegmentAffinity>(std::move(both.ba));
   std::lock_guard lock(affinities_->mutex);
   if (affinities_->kept.size() + 2 > kMaxKeptAffinities) return made;
-  affinities_->kept.emplace(key(static_cast<std::uint64_t>(b), static_cast<std::uint64_t>(a)), std::move(back));
+  affinities_->kept.emplace(PairKey{b, a, stride, shape_power}, std::move(back));
   return affinities_->kept.emplace(pair, std::move(made)).first->second;
 }
 

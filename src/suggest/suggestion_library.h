@@ -73,11 +73,12 @@ class SuggestionLibrary {
   // kept signatures). Safe from several threads at once.
   std::shared_ptr<const RemovalSignatures> removal(int i, const RemovalOptions& options) const;
   // Segment correspondence of model a to model b on every stride-th sample (the consensus of
-  // suggest/consensus.h): query independent, so made once per pair, together with (b, a) from
-  // the same pass, and kept (up to kMaxKeptAffinities pairs; past that made anew each time).
-  // Null when either model has no usable local signatures or segments. Safe from several
-  // threads at once.
-  std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride) const;
+  // suggest/consensus.h), shape_weighted by the two models' segment_shapes with shape_power
+  // (> 0; otherwise unweighted): query independent, so made once per (pair, stride,
+  // shape_power), together with (b, a) from the same pass, and kept (up to kMaxKeptAffinities
+  // pairs; past that made anew each time). Null when either model has no usable local
+  // signatures or segments. Safe from several threads at once.
+  std::shared_ptr<const SegmentAffinity> affinity(int a, int b, int stride, float shape_power = 0) const;
   // segment_signatures (suggest/segment_signature.h) of model i, one per segment: made on first
   // use and kept (3000 samples in 8 segments: about 8 ms of one core and 57 KB serialized,
   // signature_bench BM_SegmentShapes). Safe from several threads at once.

@@ -255,4 +255,15 @@ TEST(Consensus, TheLibraryKeepsEachPairOnce) {
   for (int s = 0; s < models()[0].segments; ++s)
     EXPECT_EQ(signature_similarity(shapes[static_cast<std::size_t>(s)], direct_shapes[static_cast<std::size_t>(s)]), 1.0f) << s;
   EXPECT_TRUE(lib.segment_shapes(2).empty());  // no segments
+  // Shape-weighted pairs are kept apart from the unweighted ones, both directions weighted.
+  const auto weighted = lib.affinity(0, 1, 6, 6.0f);
+  ASSERT_NE(weighted, nullptr);
+  EXPECT_NE(weighted, first);
+  EXPECT_EQ(lib.affinity(0, 1, 6, 6.0f), weighted);
+  EXPECT_EQ(lib.affinity(0, 1, 6, 0.0f), first);
+  const SegmentAffinity expect_ab = shape_weighted(*first, lib.segment_shapes(0), lib.segment_shapes(1), 6.0f);
+  const SegmentAffinity expect_ba = shape_weighted(*back, lib.segment_shapes(1), lib.segment_shapes(0), 6.0f);
+  EXPECT_EQ(weighted->share, expect_ab.share);
+  EXPECT_NE(weighted->share, first->share);
+  EXPECT_EQ(lib.affinity(1, 0, 6, 6.0f)->share, expect_ba.share);
 }
