@@ -576,3 +576,63 @@ TEST(Suggest, StreamsEachModelInWalkOrder) {
   for (std::size_t k = 0; k < ranks.size(); ++k) EXPECT_EQ(ranks[k], static_cast<int>(k) + 1);
   EXPECT_EQ(streamed, r.suggestions.size());
 }
+
+TEST(Suggest, ModelsAfterTheConsensusBlendWithItsModelsOneWay) {
+  // ConsensusOptions::later_models: with two consensus models, the four models walked after
+  // them blend their orders with those two (consensus_novelty over the two's own orders and
+  // their own), and the two keep the orders they have without it.
+  const Built& b = library();
+  const Mesh q = without_label(b.meshes[0], b.labels[0], "wing");
+  SuggestOptions o;
+  o.models = 6;  // walk the whole library
+  o.lambda = 1.0f;
+  o.model_threshold = 1.0f;
+  o.skip_repeating_models = false;
+  o.consensus.models = 2;
+  o.consensus.min_agreement = 0;
+  o.consensus.min_partners = 1;
+  o.consensus.agreement_power = 1;
+  using Orders = std::map<int, std::map<int, float>>;  // model index -> segment -> order
+  auto run = [&](float weight, bool later, std::vector<int>* walk = nullptr) {
+    SuggestOptions x = o;
+    x.consensus.weight = weight;
+    x.consensus.later_models = later;
+    const SuggestResult r = suggest_for(q, x);
+    Orders out;
+    for (const SuggestModelReport& mr : r.models) {
+      if (walk) walk->push_back(mr.model_index);
+      for (const SegmentScore& sc : mr.segment_scores) out[mr.model_index][sc.segment] = sc.order;
+    }
+    return out;
+  };
+  std::vector<int> walk;
+  const Orders own = run(0, false, &walk), off = run(0.5f, false), on = run(0.5f, true);
+  ASSERT_EQ(walk.size(), 6u);
+  for (int k = 0; k < 2; ++k) {
+    const int mi = walk[static_cast<std::size_t>(k)];
+    ASSERT_EQ(on.at(mi).size(), off.at(mi).size());
+    for (const auto& [seg, order] : off.at(mi)) EXPECT_FLOAT_EQ(on.at(mi).at(seg), order) << "consensus model " << mi;
+  }
+  auto own_vector = [&](int mi) {
+    std::vector<float> v(static_cast<std::size_t>(b.library->model(mi).num_segments), 0.0f);
+    for (const auto& [seg, order] : own.at(mi)) v[static_cast<std::size_t>(seg)] = order;
+    return v;
+  };
+  int changed = 0;
+  for (std::size_t k = 2; k < walk.size(); ++k) {
+    const int mi = walk[k];
+    for (const auto& [seg, order] : off.at(mi)) EXPECT_FLOAT_EQ(order, own.at(mi).at(seg)) << "off: model " << mi << " keeps its own";
+    std::vector<std::shared_ptr<const SegmentAffinity>> affinity;
+    for (int j = 0; j < 2; ++j) affinity.push_back(b.library->affinity(mi, walk[static_cast<std::size_t>(j)], o.consensus.stride, o.consensus.shape_power));
+    ConsensusOptions c = o.consensus;
+    c.weight = 0.5f;
+    const auto expected = consensus_novelty({own_vector(walk[0]), own_vector(walk[1]), own_vector(mi)}, [&](int x, int y) -> const SegmentAffinity* {
+      return x == 2 && y < 2 ? affinity[static_cast<std::size_t>(y)].get() : nullptr;
+    }, c);
+    for (const auto& [seg, order] : on.at(mi)) {
+      EXPECT_NEAR(order, expected[2][static_cast<std::size_t>(seg)], 1e-5f) << "model " << mi << " segment " << seg;
+      changed += std::abs(order - own.at(mi).at(seg)) > 1e-4f;
+    }
+  }
+  EXPECT_GT(changed, 0) << "the later models' orders should move";
+}
