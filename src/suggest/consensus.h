@@ -53,15 +53,6 @@ struct ConsensusOptions {
                                // order (a small library has few models of each kind)
   float shape_power = 6;       // a counterpart's share is weighted by (the two segments' shape
                                // similarity)^shape_power (shape_weighted; 0: off)
-  // Models walked after the first `models` blend their orders with those models' (one way: the
-  // first models' orders stay as they were). Off, they kept their own orders, and their first
-  // suggestions were less often novel: same-class models after the tenth, 55% against 65% before
-  // it (all 1056 LPSB tests). All 1056 tests, hit@4 / hit@12 / novelty@12: off 0.729 / 0.864 /
-  // 0.781, on 0.729 / 0.860 / 0.784 (each half of the tests: novelty +0.003 and +0.005, hit@12
-  // -0.004 each), median page 0.397 -> 0.399 s. Taking such models into the consensus instead
-  // (models 16) changes the first ten's orders too: 300 tests 0.723 / 0.863 / 0.779 against
-  // 0.733 / 0.870 / 0.778.
-  bool later_models = true;
 };
 
 // How the segments of model A correspond to those of model B.

@@ -321,12 +321,10 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   };
   // Cross-model consensus (suggest/consensus.h) over the first models of the walk: their
   // segment scores are made up front, and each segment's order is blended with its
-  // counterparts' in the others. Models walked after them blend with them one way
-  // (ConsensusOptions::later_models).
+  // counterparts' in the others.
   const ConsensusOptions& cons = o.consensus;
   const bool use_consensus = cons.weight > 0 && cons.models >= 2;
   std::vector<ModelWork> early(use_consensus ? std::min(walk.size(), static_cast<std::size_t>(cons.models)) : 0);
-  std::vector<std::vector<float>> novelty(early.size());  // the early models' own orders, per segment
   if (!early.empty()) {
     const std::size_t k = early.size();
     arena.execute([&] {
@@ -344,6 +342,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         affinity[b * k + a] = library.affinity(walk[b], walk[a], cons.stride, cons.shape_power);
       }, tbb::simple_partitioner());
     });
+    std::vector<std::vector<float>> novelty(k);
     for (std::size_t i = 0; i < k; ++i) {
       novelty[i].assign(static_cast<std::size_t>(early[i].unusable ? 0 : library.model(walk[i]).num_segments), 0.0f);
       for (const SegmentScore& c : early[i].scored) novelty[i][static_cast<std::size_t>(c.segment)] = c.order;
@@ -356,21 +355,6 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     for (std::size_t i = 0; i < k; ++i)
       for (SegmentScore& c : early[i].scored) c.order = blended[i][static_cast<std::size_t>(c.segment)];
   }
-  // A model walked after the early ones: its orders blended with its counterparts' among them
-  // (their own orders, as they were blended with each other's), leaving theirs as they are.
-  auto blend_with_early = [&](ModelWork& w, int mi) {
-    const std::size_t k = novelty.size();
-    std::vector<std::vector<float>> all = novelty;
-    all.emplace_back(static_cast<std::size_t>(library.model(mi).num_segments), 0.0f);
-    for (const SegmentScore& c : w.scored) all.back()[static_cast<std::size_t>(c.segment)] = c.order;
-    std::vector<std::shared_ptr<const SegmentAffinity>> affinity(k);
-    for (std::size_t j = 0; j < k; ++j)
-      if (!novelty[j].empty()) affinity[j] = library.affinity(mi, walk[j], cons.stride, cons.shape_power);
-    const auto blended = consensus_novelty(all, [&](int a, int b) -> const SegmentAffinity* {
-      return static_cast<std::size_t>(a) == k && static_cast<std::size_t>(b) < k ? affinity[static_cast<std::size_t>(b)].get() : nullptr;
-    }, cons);
-    for (SegmentScore& c : w.scored) c.order = blended.back()[static_cast<std::size_t>(c.segment)];
-  };
   int giving = 0, no_segments = 0, no_local = 0;
   for (std::size_t r0 = 0; r0 < walk.size() && giving < o.models;) {
     // Enough models for the suggestions still missing, at least one per thread.
@@ -379,12 +363,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, batch, [&](std::size_t b) {
         const std::size_t r = r0 + b;
-        if (r < early.size()) {
-          works[b] = std::move(early[r]);
-        } else {
-          works[b] = work_on(walk[r]);
-          if (!early.empty() && cons.later_models && !works[b].unusable) blend_with_early(works[b], walk[r]);
-        }
+        works[b] = r < early.size() ? std::move(early[r]) : work_on(walk[r]);
         finish(works[b], walk[r]);
       }, tbb::simple_partitioner());
     });
