@@ -237,10 +237,21 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
         keep.push_back(f);
         remaining.insert(m.labels.names[static_cast<std::size_t>(m.labels.face_label[static_cast<std::size_t>(f)])]);
       }
+    // The cut query holds only the vertices its faces use, as a mesh saved without the part
+    // would: nothing of the cut part (its extent, say) reaches the query's analysis.
     Mesh q;
-    q.V = m.mesh.V;
+    std::vector<int> vmap(static_cast<std::size_t>(m.mesh.V.rows()), -1);
+    int nv = 0;
     q.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
-    for (std::size_t k = 0; k < keep.size(); ++k) q.F.row(static_cast<Eigen::Index>(k)) = m.mesh.F.row(keep[k]);
+    for (std::size_t k = 0; k < keep.size(); ++k)
+      for (int c = 0; c < 3; ++c) {
+        int& v = vmap[static_cast<std::size_t>(m.mesh.F(keep[k], c))];
+        if (v < 0) v = nv++;
+        q.F(static_cast<Eigen::Index>(k), c) = v;
+      }
+    q.V.resize(nv, 3);
+    for (std::size_t i = 0; i < vmap.size(); ++i)
+      if (vmap[i] >= 0) q.V.row(vmap[i]) = m.mesh.V.row(static_cast<Eigen::Index>(i));
     q.face_node.assign(keep.size(), 0);
     q.nodes = {"query"};
     SuggestOptions so = o.suggest;

@@ -1,12 +1,26 @@
 #include "geometry/normalize.h"
 
+#include <limits>
+
 namespace inspire {
 
 Similarity unit_cube_transform(const Mesh& mesh) {
   Similarity t;
   if (mesh.V.rows() == 0) return t;
-  const Vec3 lo = mesh.V.colwise().minCoeff().transpose();
-  const Vec3 hi = mesh.V.colwise().maxCoeff().transpose();
+  Vec3 lo, hi;
+  if (mesh.F.rows() == 0) {  // no faces: every vertex counts
+    lo = mesh.V.colwise().minCoeff().transpose();
+    hi = mesh.V.colwise().maxCoeff().transpose();
+  } else {  // only the vertices a face uses: stray vertices (or a cut part's) are not the shape
+    lo = Vec3::Constant(std::numeric_limits<float>::max());
+    hi = Vec3::Constant(std::numeric_limits<float>::lowest());
+    for (Eigen::Index f = 0; f < mesh.F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const Vec3 p = mesh.V.row(mesh.F(f, k)).transpose();
+        lo = lo.cwiseMin(p);
+        hi = hi.cwiseMax(p);
+      }
+  }
   const float extent = (hi - lo).maxCoeff();
   t.scale = extent > 0 ? 1.0f / extent : 1.0f;
   // Centre of the bounding box goes to the centre of the cube.
