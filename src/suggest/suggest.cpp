@@ -14,6 +14,7 @@
 
 #include "core/error.h"
 #include "library/removal_d3.h"
+#include "suggest/query_scale.h"
 
 namespace inspire {
 
@@ -252,8 +253,48 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   CorrespondenceIndexOptions co = o.correspondence;
   co.threads = 1;              // each model's match runs on one thread (models run in parallel)
   co.build_threads = threads;
+  // Why a model cannot be used: 1 no segments, 2 local signatures missing or of other settings.
+  auto unusable = [&](int mi) {
+    const SuggestionModel& m = library.model(mi);
+    if (m.num_segments == 0 || static_cast<int>(m.sample_segment.size()) != m.samples.size()) return 1;
+    const LocalSignatures& l = library.local(mi);
+    return l.size() != m.samples.size() || l.size() == 0 || !l.compatible(query.local) ? 2 : 0;
+  };
   std::optional<CorrespondenceIndex> built;
   arena.execute([&] { built.emplace(query.local, co); });
+  // The query's scale (SuggestOptions::query_scale): the first usable models of the walk are
+  // matched and vote. When the scale is off, the query's local signatures are made again at
+  // the estimate (and the index with them); otherwise those matches are the models' own (kept
+  // in `matched` for work_on).
+  const LocalSignatures* query_local = &query.local;
+  LocalSignatures rescaled;
+  std::vector<std::pair<int, CorrespondenceResult>> matched;
+  if (o.query_scale.models > 0) {
+    for (std::size_t k = 0; k < walk.size() && static_cast<int>(matched.size()) < o.query_scale.models; ++k)
+      if (!unusable(walk[k])) matched.push_back({walk[k], {}});
+    arena.execute([&] {
+      tbb::parallel_for(std::size_t{0}, matched.size(), [&](std::size_t k) {
+        matched[k].second = built->match(library.local(matched[k].first));
+      }, tbb::simple_partitioner());
+    });
+    std::vector<const MatX3f*> positions;
+    std::vector<CorrespondenceResult> matches;
+    for (const auto& [mi, cr] : matched) {
+      positions.push_back(&library.model(mi).samples.P);
+      matches.push_back(cr);
+    }
+    const float scale = estimate_query_scale(query.analysis.samples.P, positions, matches, o.query_scale);
+    if (scale < o.query_scale.trigger) {
+      result.query_scale = scale;
+      matched.clear();
+      const SampleSet samples = rescale_samples(query.analysis.samples, scale, o.query_scale.scale_sdf);
+      arena.execute([&] {
+        rescaled = compute_local_signatures(samples, o.local).signatures;
+        built.emplace(rescaled, co);
+      });
+      query_local = &rescaled;
+    }
+  }
   const CorrespondenceIndex& correspondence = *built;
   struct Candidate {
     float score = 0;     // SegmentScore::score
@@ -274,14 +315,13 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     const auto tm = std::chrono::steady_clock::now();
     ModelWork w;
     const SuggestionModel& m = library.model(mi);
-    const LocalSignatures* local = nullptr;
-    if (m.num_segments == 0 || static_cast<int>(m.sample_segment.size()) != m.samples.size()) {
-      w.unusable = 1;
-    } else if (local = &library.local(mi); local->size() != m.samples.size() || local->size() == 0 || !local->compatible(query.local)) {
-      w.unusable = 2;
-    } else {
-      const CorrespondenceResult cr = correspondence.match(*local);  // one thread (options.threads is for the build)
-      const std::vector<float> means = segment_means(cr, query.local.size(), m, o);
+    if ((w.unusable = unusable(mi)) == 0) {
+      const LocalSignatures* local = &library.local(mi);
+      CorrespondenceResult cr;
+      const auto kept = std::find_if(matched.begin(), matched.end(), [&](const auto& e) { return e.first == mi; });
+      if (kept != matched.end()) cr = std::move(kept->second);  // each model is worked on once
+      else cr = correspondence.match(*local);  // one thread (options.threads is for the build)
+      const std::vector<float> means = segment_means(cr, query_local->size(), m, o);
       std::vector<float> gain = o.removal_weight > 0 ? removal_gain[static_cast<std::size_t>(mi)] : std::vector<float>();
       gain.resize(means.size(), 0.0f);
       // Eligible segments: the best-matched one stands for "what the query has" (see

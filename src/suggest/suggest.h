@@ -14,6 +14,7 @@
 #include "library/analyze.h"
 #include "search/correspondence.h"
 #include "suggest/consensus.h"
+#include "suggest/query_scale.h"
 #include "suggest/suggestion_library.h"
 
 namespace inspire {
@@ -153,6 +154,10 @@ struct SuggestOptions {
   // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper): all
   // 1056 LPSB tests 0.720 / 0.865 / 0.763 off, 0.718 / 0.860 / 0.771 on.
   ConsensusOptions consensus;
+  // The query's scale against the library's unit cubes, estimated from its correspondences on
+  // the first models of the walk (suggest/query_scale.h; not in the paper). Off by default: it
+  // gains little and costs the page-time target (figures there).
+  QueryScaleOptions query_scale;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings
   LocalSignatureOptions local;      // must match the library's local signatures
@@ -206,6 +211,7 @@ struct SuggestResult {
   std::vector<Suggestion> suggestions;     // ranked page
   std::vector<SuggestModelReport> models;  // every model looked at, in order
   std::string reason;                      // why there are none, when there are none
+  float query_scale = 1;                   // the scale the query was matched at (SuggestOptions::query_scale)
   double seconds = 0;                      // wall time
 };
 

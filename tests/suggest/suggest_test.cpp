@@ -7,8 +7,10 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "core/error.h"
+#include "geometry/normalize.h"
 #include "synth/generator.h"
 
 using namespace inspire;
@@ -126,6 +128,34 @@ TEST(Suggest, ShapeMissingAPartGetsItBackFromItsSourceModel) {
   for (const Suggestion& s : r.suggestions)
     if (s.model_index == 3 && label_share(labels, s, "leg") > 0.8) found = true;
   EXPECT_TRUE(found) << r.suggestions.size() << " suggestions; reason: " << r.reason;
+}
+
+TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
+  // The first chair without the part whose loss shrinks its box the most: normalized to its
+  // own (smaller) box, its parts are too large for the library's chairs, and the estimate
+  // (SuggestOptions::query_scale) brings it back towards the box ratio.
+  const Built& b = library();
+  const std::size_t chair = 3;
+  const Mesh& whole = b.meshes[chair];
+  float ratio = 1;
+  Mesh q;
+  for (const std::string& label : std::set<std::string>(b.labels[chair].begin(), b.labels[chair].end())) {
+    Mesh cut = without_label(whole, b.labels[chair], label);
+    if (cut.num_faces() == 0) continue;
+    const float r = unit_cube_transform(whole).scale / unit_cube_transform(cut).scale;
+    if (r < ratio) ratio = r, q = std::move(cut);
+  }
+  ASSERT_LT(ratio, 0.9f) << "no part of the chair spans its box";
+  SuggestOptions on;
+  on.query_scale.models = 5;
+  const SuggestResult r = suggest_for(q, on);
+  // It stops short of the box ratio (0.73 for 0.57 here: matches on the wrong scale pull
+  // towards 1), but goes more than half way.
+  EXPECT_LT(r.query_scale, 0.97f);
+  EXPECT_GE(r.query_scale, ratio - 0.05f);
+  EXPECT_LT(r.query_scale - ratio, 0.5f * (1.0f - ratio)) << "box ratio " << ratio;
+  EXPECT_EQ(suggest_for(whole, on).query_scale, 1.0f);
+  EXPECT_EQ(suggest_for(q).query_scale, 1.0f);  // off by default
 }
 
 TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
