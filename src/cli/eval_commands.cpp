@@ -33,6 +33,7 @@ struct EvalArgs {
   int models_per_query = CorrespondenceEvalOptions{}.models_per_query;  // correspondence
   std::string library;     // suggestion: an indexed library of the folder
   bool per_test = false;   // suggestion
+  int query_scale = 0;     // suggestion: SuggestOptions::query_scale.models (0: off)
 };
 
 void print(const nlohmann::json& j, bool as_json) {
@@ -111,6 +112,7 @@ nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
   auto o = analyze_options<SuggestionEvalOptions>(a);
   o.library = a.library;
   o.per_test = a.per_test;
+  o.suggest.query_scale.models = a.query_scale;
   return to_json(evaluate_suggestions(a.library_data, o, progress));
 }
 
@@ -167,6 +169,10 @@ void register_eval_commands(CLI::App& app, Action& action) {
                   "Use this library, indexed from the same folder (`inspire index`), instead of analyzing the folder again")
       ->check(CLI::ExistingFile);
   sug->add_flag("--per-test", sa->per_test, "Also list every test: its page of suggestions and why it missed");
+  sug->add_option("--query-scale", sa->query_scale,
+                  "Estimate each query's scale from its matches on the first N models and match it at that scale "
+                  "(0: off, the default; slower)")
+      ->check(CLI::Range(0, 60));
 
   auto ca = std::make_shared<EvalArgs>();
   add_eval(eval, action, "correspondence",

@@ -333,7 +333,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
       }
       res.tests.push_back({{"model", m.path.string()}, {"class", m.cls}, {"label", cut_label}, {"hit_rank", hit_rank},
                            {"miss", miss}, {"models_examined", r.models.size()}, {"same_class_models", same_class},
-                           {"same_class_models_with_part", with_part}, {"suggestions", page}, {"models", examined}});
+                           {"same_class_models_with_part", with_part}, {"query_scale", r.query_scale},
+                           {"suggestions", page}, {"models", examined}});
     }
     h4 += hit4;
     h12 += hit12;
