@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "eval/labeled_model.h"
+#include "io/export_mesh.h"
 #include "io/load_mesh.h"
 #include "library/store.h"
 #include "library/indexer.h"
@@ -239,20 +240,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
       }
     // The cut query holds only the vertices its faces use, as a mesh saved without the part
     // would: nothing of the cut part (its extent, say) reaches the query's analysis.
-    Mesh q;
-    std::vector<int> vmap(static_cast<std::size_t>(m.mesh.V.rows()), -1);
-    int nv = 0;
-    q.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
-    for (std::size_t k = 0; k < keep.size(); ++k)
-      for (int c = 0; c < 3; ++c) {
-        int& v = vmap[static_cast<std::size_t>(m.mesh.F(keep[k], c))];
-        if (v < 0) v = nv++;
-        q.F(static_cast<Eigen::Index>(k), c) = v;
-      }
-    q.V.resize(nv, 3);
-    for (std::size_t i = 0; i < vmap.size(); ++i)
-      if (vmap[i] >= 0) q.V.row(vmap[i]) = m.mesh.V.row(static_cast<Eigen::Index>(i));
-    q.face_node.assign(keep.size(), 0);
+    Mesh q = extract_faces(m.mesh, keep);
     q.nodes = {"query"};
     SuggestOptions so = o.suggest;
     so.exclude_model = library.index().models()[static_cast<std::size_t>(tests[t].model)].id;

@@ -265,28 +265,27 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   // The query's scale (SuggestOptions::query_scale): the first usable models of the walk are
   // matched and vote. When the scale is off, the query's local signatures are made again at
   // the estimate (and the index with them); otherwise those matches are the models' own (kept
-  // in `matched` for work_on).
+  // in `voter_matches` for work_on).
   const LocalSignatures* query_local = &query.local;
   LocalSignatures rescaled;
-  std::vector<std::pair<int, CorrespondenceResult>> matched;
+  std::vector<int> voters;
+  std::vector<CorrespondenceResult> voter_matches;
   if (o.query_scale.models > 0) {
-    for (std::size_t k = 0; k < walk.size() && static_cast<int>(matched.size()) < o.query_scale.models; ++k)
-      if (!unusable(walk[k])) matched.push_back({walk[k], {}});
+    for (std::size_t k = 0; k < walk.size() && static_cast<int>(voters.size()) < o.query_scale.models; ++k)
+      if (!unusable(walk[k])) voters.push_back(walk[k]);
+    voter_matches.resize(voters.size());
     arena.execute([&] {
-      tbb::parallel_for(std::size_t{0}, matched.size(), [&](std::size_t k) {
-        matched[k].second = built->match(library.local(matched[k].first));
+      tbb::parallel_for(std::size_t{0}, voters.size(), [&](std::size_t k) {
+        voter_matches[k] = built->match(library.local(voters[k]));
       }, tbb::simple_partitioner());
     });
     std::vector<const MatX3f*> positions;
-    std::vector<CorrespondenceResult> matches;
-    for (const auto& [mi, cr] : matched) {
-      positions.push_back(&library.model(mi).samples.P);
-      matches.push_back(cr);
-    }
-    const float scale = estimate_query_scale(query.analysis.samples.P, positions, matches, o.query_scale);
+    for (const int mi : voters) positions.push_back(&library.model(mi).samples.P);
+    const float scale = estimate_query_scale(query.analysis.samples.P, positions, voter_matches, o.query_scale);
     if (scale < o.query_scale.trigger) {
       result.query_scale = scale;
-      matched.clear();
+      voters.clear();
+      voter_matches.clear();
       const SampleSet samples = rescale_samples(query.analysis.samples, scale, o.query_scale.scale_sdf);
       arena.execute([&] {
         rescaled = compute_local_signatures(samples, o.local).signatures;
@@ -318,8 +317,8 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
     if ((w.unusable = unusable(mi)) == 0) {
       const LocalSignatures* local = &library.local(mi);
       CorrespondenceResult cr;
-      const auto kept = std::find_if(matched.begin(), matched.end(), [&](const auto& e) { return e.first == mi; });
-      if (kept != matched.end()) cr = std::move(kept->second);  // each model is worked on once
+      const auto kept = std::find(voters.begin(), voters.end(), mi);
+      if (kept != voters.end()) cr = std::move(voter_matches[static_cast<std::size_t>(kept - voters.begin())]);  // worked on once
       else cr = correspondence.match(*local);  // one thread (options.threads is for the build)
       const std::vector<float> means = segment_means(cr, query_local->size(), m, o);
       std::vector<float> gain = o.removal_weight > 0 ? removal_gain[static_cast<std::size_t>(mi)] : std::vector<float>();
