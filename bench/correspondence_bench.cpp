@@ -1,7 +1,7 @@
 // Benchmarks of the correspondence stage (BRIEF.md online step 4) on real LPSB shapes when the
 // unpacked library is found (INSPIRE_LPSB_DIR, else <build>/data/lpsb next to this binary),
 // else on synthetic shapes: local signatures of one shape, their decoding from the store, the
-// index build per query, one approximate query/model pair, exact all-pairs, and one pair of the
+// index build per query (and with borrowed subspaces), one approximate query/model pair, exact all-pairs, and one pair of the
 // cross-model consensus.
 // Then prints the `inspire eval correspondence` figures on a few pairs (recall, error, speed-up).
 // Timings to read: the CPU column (single thread).
@@ -85,6 +85,18 @@ void BM_IndexBuild(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_IndexBuild)->Unit(benchmark::kMillisecond);
+
+// The same query placed in an existing index's subspaces (the rescaled query of
+// suggest/query_scale.h) instead of fitting them.
+void BM_IndexBorrowingSubspaces(benchmark::State& st) {
+  const Fixture& f = fixture();
+  const CorrespondenceIndex basis(f.query);
+  for (auto _ : st) {
+    CorrespondenceIndex idx(f.query, basis);
+    benchmark::DoNotOptimize(&idx);
+  }
+}
+BENCHMARK(BM_IndexBorrowingSubspaces)->Unit(benchmark::kMillisecond);
 
 void BM_MatchApproximate(benchmark::State& st) {
   const Fixture& f = fixture();

@@ -14,6 +14,7 @@
 #include "eval/retrieval_eval.h"
 #include "eval/segmentation_eval.h"
 #include "eval/suggestion_eval.h"
+#include "suggest/query_scale.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -33,7 +34,7 @@ struct EvalArgs {
   int models_per_query = CorrespondenceEvalOptions{}.models_per_query;  // correspondence
   std::string library;     // suggestion: an indexed library of the folder
   bool per_test = false;   // suggestion
-  int query_scale = 0;     // suggestion: SuggestOptions::query_scale.models (0: off)
+  int query_scale = QueryScaleOptions{}.models;  // suggestion: SuggestOptions::query_scale.models (0: off)
 };
 
 void print(const nlohmann::json& j, bool as_json) {
@@ -171,7 +172,7 @@ void register_eval_commands(CLI::App& app, Action& action) {
   sug->add_flag("--per-test", sa->per_test, "Also list every test: its page of suggestions and why it missed");
   sug->add_option("--query-scale", sa->query_scale,
                   "Estimate each query's scale from its matches on the first N models and match it at that scale "
-                  "(0: off, the default; slower)")
+                  "(0: off; default 5)")
       ->check(CLI::Range(0, 60));
 
   auto ca = std::make_shared<EvalArgs>();

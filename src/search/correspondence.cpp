@@ -202,6 +202,20 @@ Eigen::MatrixXf orthonormalize(const Eigen::MatrixXf& Y) {
   return qr.householderQ() * Eigen::MatrixXf::Identity(Y.rows(), Y.cols());
 }
 
+// The query's mean feature over the part's active dims (ps.map, ps.active, ps.table set).
+Eigen::VectorXf query_mean(const PartSpace& ps, const LocalSignatures& q) {
+  std::vector<std::pair<int, float>> sf;
+  Eigen::VectorXf mu = Eigen::VectorXf::Zero(std::max(ps.active_dims, 1));
+  for (int i = 0; i < q.size(); ++i) {
+    sparse_feature(q.row(i), ps, sf);
+    for (auto [a, v] : sf) mu[a] += v;
+  }
+  if (q.size() > 0) mu /= static_cast<float>(q.size());
+  return mu;
+}
+
+void place_query(PartSpace& ps, const LocalSignatures& q, int Mp);
+
 PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& table, int levels, int want_dims,
                       int fit_samples, std::uint64_t seed, int Mp) {
   PartSpace ps;
@@ -231,12 +245,7 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
 
   // Dense features of the fitting subset, and the mean over all samples.
   std::vector<std::pair<int, float>> sf;
-  ps.mu = Eigen::VectorXf::Zero(std::max(D, 1));
-  for (int i = 0; i < M; ++i) {
-    sparse_feature(q.row(i), ps, sf);
-    for (auto [a, v] : sf) ps.mu[a] += v;
-  }
-  if (M > 0) ps.mu /= static_cast<float>(M);
+  ps.mu = query_mean(ps, q);
   std::vector<int> fit(static_cast<size_t>(M));
   for (int i = 0; i < M; ++i) fit[static_cast<size_t>(i)] = i;
   if (fit_samples > 0 && fit_samples < M) {
@@ -296,6 +305,16 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXf> es(B);
   // Eigenvalues ascending: take the last d.
   ps.U = Qb * es.eigenvectors().rightCols(d);
+  place_query(ps, q, Mp);
+  return ps;
+}
+
+// What follows from the subspace U and the mean mu: the projection tables and the query's
+// coordinates (for build_space, and for a query placed in another query's subspaces).
+void place_query(PartSpace& ps, const LocalSignatures& q, int Mp) {
+  const int D = ps.active_dims, d = ps.dims, M = q.size();
+  const FeatureTable& table = *ps.table;
+  std::vector<std::pair<int, float>> sf;
   ps.Umu = ps.U.transpose() * ps.mu;
   ps.dpad = (d + 1 + 15) / 16 * 16;
   ps.Uext.assign(static_cast<size_t>(std::max(D, 1)) * ps.dpad, 0.0f);
@@ -324,7 +343,6 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
     for (int k = 0; k < d; ++k) ps.coords[static_cast<size_t>(k) * Mp + static_cast<size_t>(j)] = c[k];
     ps.coords[static_cast<size_t>(d) * Mp + static_cast<size_t>(j)] = 1.0f;
   }
-  return ps;
 }
 
 // A locality order of the query samples in signature space: recursive median splits on the
@@ -1217,6 +1235,50 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   } else {  // the two parts' subspaces are independent (the spin part is about 3/4 of the work)
     tbb::parallel_invoke(build_spin, build_hist);
   }
+  finish_build();
+}
+
+CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndex& basis)
+    : impl_(std::make_unique<Impl>()) {
+  const Impl& b = *basis.impl_;
+  if (b.M == 0) {  // nothing to borrow: fit anew
+    *this = CorrespondenceIndex(std::move(query), b.options);
+    return;
+  }
+  check_compatible(query, b.query);
+  Impl& m = *impl_;
+  m.query = std::move(query);
+  m.options = b.options;
+  m.M = m.query.size();
+  m.Mp = (m.M + 15) / 16 * 16;
+  if (m.M == 0) return;
+  m.spin_table = b.spin_table;
+  m.hist_table = b.hist_table;
+  auto place = [&](PartSpace& ps, const PartSpace& from, const FeatureTable& table) {
+    ps.map = from.map;
+    ps.table = &table;
+    ps.active = from.active;
+    ps.active_bits = from.active_bits;
+    ps.dims = from.dims;
+    ps.active_dims = from.active_dims;
+    ps.U = from.U;
+    ps.mu = query_mean(ps, m.query);  // the new query's values in dims the basis never saw are left out
+    place_query(ps, m.query, m.Mp);
+  };
+  auto place_spin = [&] { place(m.spin, b.spin, m.spin_table); };
+  auto place_hist = [&] { place(m.hist, b.hist, m.hist_table); };
+  if ((m.options.build_threads < 0 ? m.options.threads : m.options.build_threads) == 1) {
+    place_spin();
+    place_hist();
+  } else {
+    tbb::parallel_invoke(place_spin, place_hist);
+  }
+  finish_build();
+}
+
+void CorrespondenceIndex::finish_build() {
+  Impl& m = *impl_;
+  const CorrespondenceIndexOptions& options = m.options;
   const int Mp = m.Mp;
   const PartSpace& sp = m.spin;
   m.perm = locality_order(m.M, sp.dims, [&](int j, int k) { return sp.coords[static_cast<size_t>(k) * Mp + static_cast<size_t>(j)]; });

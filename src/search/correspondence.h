@@ -95,6 +95,13 @@ class CorrespondenceIndex {
   // feature_period <= 0, threads < 0). An empty query gives an index whose match() returns
   // score 0 and best_match -1 for every sample.
   explicit CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndexOptions& options = {});
+  // The same for `query` placed in `basis`'s principal subspaces (fitted to another query, e.g.
+  // the same shape at another scale) instead of subspaces fitted anew: only the mean feature,
+  // the query's coordinates and the re-rank tables are made, a fraction of the build. Options
+  // are basis's. The approximation is the poorer the more the two queries' features differ; every
+  // returned score stays an exact cor. A basis with no samples gives a fresh build. Throws
+  // InputError when `query` and basis's query were computed with other settings.
+  CorrespondenceIndex(LocalSignatures query, const CorrespondenceIndex& basis);
   ~CorrespondenceIndex();
   CorrespondenceIndex(CorrespondenceIndex&&) noexcept;
   CorrespondenceIndex& operator=(CorrespondenceIndex&&) noexcept;
@@ -112,6 +119,7 @@ class CorrespondenceIndex {
 
  private:
   struct Impl;
+  void finish_build();  // locality order, re-rank plan and scan tables, once the subspaces are set
   std::unique_ptr<Impl> impl_;
 };
 

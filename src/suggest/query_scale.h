@@ -25,13 +25,15 @@
 namespace inspire {
 
 struct QueryScaleOptions {
-  // First usable models of the walk whose correspondences vote (0: off). Off by default: on
-  // all 1056 LPSB tests 5 models give 0.719 / 0.854 / 0.777 against 0.713 / 0.851 / 0.775 off
-  // (a quarter of the queries rescaled; 3 models with the SDF left alone 0.714 / 0.853 / 0.775),
-  // but a rescaled query makes its local signatures and correspondence index again and matches
-  // the voting models again: 0.25-0.4 s more per page in the server, over the 1 s target
-  // (Ant/81: 0.79-0.81 s -> 1.07-1.20 s).
-  int models = 0;
+  // First usable models of the walk whose correspondences vote (0: off). All 1056 LPSB tests,
+  // hit@4 / hit@12 / novelty@12: 0.713 / 0.851 / 0.775 off, 0.719 / 0.854 / 0.776 with 5 (a
+  // quarter of the queries rescaled; 3 models with the SDF left alone 0.714 / 0.853 / 0.775).
+  // A rescaled query makes its local signatures again (~50 ms), places them in the first
+  // correspondence index's subspaces (~30-60 ms; CorrespondenceIndex's borrowing constructor)
+  // and matches the voting models again; with an index fitted anew, 0.25-0.4 s more per page.
+  // Ant/81 in the server (2 cores, rescaled): the same page again 0.46-0.53 s off, 0.61-0.66 s
+  // on; a fresh server's first page 0.84-0.88 s off, 1.04-1.08 s on.
+  int models = 5;
   float confident = 0.3f;      // share of each model's samples, best matched first, that vote
   float min_distance = 0.1f;   // sample pairs closer than this on the query (unit cube) do not vote
   float trigger = 0.97f;       // the query is rescaled only when the estimate is below this

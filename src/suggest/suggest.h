@@ -155,8 +155,7 @@ struct SuggestOptions {
   // 1056 LPSB tests 0.720 / 0.865 / 0.763 off, 0.718 / 0.860 / 0.771 on.
   ConsensusOptions consensus;
   // The query's scale against the library's unit cubes, estimated from its correspondences on
-  // the first models of the walk (suggest/query_scale.h; not in the paper). Off by default: it
-  // gains little and costs the page-time target (figures there).
+  // the first models of the walk (suggest/query_scale.h; not in the paper; figures there).
   QueryScaleOptions query_scale;
   int threads = 0;                  // retrieved models processed at once (0: TBB's default)
   CorrespondenceIndexOptions correspondence;  // approximate search settings

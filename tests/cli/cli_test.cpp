@@ -212,15 +212,16 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   EXPECT_EQ(ev["count"].get<int>(), 2);
   EXPECT_EQ(ev["tests"].size(), 2u);
   EXPECT_TRUE(ev.contains("misses"));
-  for (const auto& t : ev["tests"]) EXPECT_EQ(t["query_scale"].get<double>(), 1.0);  // off by default
-  // The query scale turned on: every query matched at a scale in [0.5, 1]; a bad count refused.
-  r = run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library " + lib.string() +
-                  " --samples 1500 --max-queries 2 --per-test --query-scale 5 --json -q");
-  ASSERT_EQ(r.code, 0) << r.err;
-  for (const auto& t : nlohmann::json::parse(r.out)["tests"]) {
+  // The query scale is on by default: every query matched at a scale in [0.5, 1]; turned off,
+  // at 1; a bad count refused.
+  for (const auto& t : ev["tests"]) {
     EXPECT_GE(t["query_scale"].get<double>(), 0.5);
     EXPECT_LE(t["query_scale"].get<double>(), 1.0);
   }
+  r = run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library " + lib.string() +
+                  " --samples 1500 --max-queries 2 --per-test --query-scale 0 --json -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const auto& t : nlohmann::json::parse(r.out)["tests"]) EXPECT_EQ(t["query_scale"].get<double>(), 1.0);
   EXPECT_TRUE(one_line_error(run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library " +
                                          lib.string() + " --query-scale -1 -q")));
   // A library that is not an index of the folder, or no library at all: one clear line.

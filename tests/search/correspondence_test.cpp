@@ -243,6 +243,55 @@ TEST_F(CorrespondenceTest, SubspaceFitOnASubsetStillWorks) {
   EXPECT_LE(b.rel_error, 0.03);
 }
 
+TEST_F(CorrespondenceTest, BorrowedSubspacesOfTheSameQueryGiveTheSameResults) {
+  // Placing a query in its own index's subspaces makes the very same index.
+  const CorrespondenceIndex fresh(*query_);
+  const CorrespondenceIndex borrowed(*query_, fresh);
+  const CorrespondenceResult a = fresh.match(*model_), b = borrowed.match(*model_);
+  EXPECT_EQ(a.score, b.score);
+  EXPECT_EQ(a.best_match, b.best_match);
+  EXPECT_EQ(borrowed.options().candidates, fresh.options().candidates);
+}
+
+TEST_F(CorrespondenceTest, BorrowedSubspacesServeAnotherQuery) {
+  // The model placed in the query's subspaces (another shape, other features) still finds the
+  // exact best matches nearly as often as an index fitted to it; every score stays exact.
+  const CorrespondenceIndex basis(*query_);
+  const CorrespondenceIndex own(*model_);
+  const CorrespondenceIndex borrowed(*model_, basis);
+  const CorrespondenceResult ex = correspondence_exact(*query_, *model_, 2);
+  const CorrespondenceResult br = borrowed.match(*query_);
+  const Compared a = compare(ex, own.match(*query_));
+  const Compared b = compare(ex, br);
+  EXPECT_TRUE(b.never_above);
+  EXPECT_GE(a.recall, 0.9);
+  EXPECT_GE(b.recall, 0.85);
+  EXPECT_LE(b.rel_error, 0.03);
+  // Best matches index the new query (the model), and attain their scores.
+  for (int i = 0; i < query_->size(); i += 37) {
+    const int q = br.best_match[static_cast<size_t>(i)];
+    ASSERT_GE(q, 0);
+    ASSERT_LT(q, model_->size());
+    EXPECT_EQ(correspondence(*query_, i, *model_, q), br.score[static_cast<size_t>(i)]);
+  }
+}
+
+TEST_F(CorrespondenceTest, BorrowedSubspacesHandleEmptyAndMismatchedInputs) {
+  const LocalSignatures empty(query_->layout(), 0);
+  // An empty basis has nothing to lend: the index is fitted anew.
+  const CorrespondenceIndex none(empty);
+  const Compared c = compare(*exact_, CorrespondenceIndex(*query_, none).match(*model_));
+  EXPECT_GE(c.recall, 0.9);
+  // An empty query in a real basis matches nothing.
+  const CorrespondenceIndex basis(*query_);
+  const CorrespondenceResult r = CorrespondenceIndex(empty, basis).match(*model_);
+  for (int v : r.best_match) EXPECT_EQ(v, -1);
+  // Signatures of other settings are refused.
+  LocalSignatures::Layout other = query_->layout();
+  other.radius *= 2;
+  EXPECT_THROW(CorrespondenceIndex(LocalSignatures(other, 5), basis), InputError);
+}
+
 TEST_F(CorrespondenceTest, EmptyInputs) {
   const LocalSignatures empty(query_->layout(), 0);
   const CorrespondenceIndex none(empty);

@@ -146,8 +146,8 @@ TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
     if (r < ratio) ratio = r, q = std::move(cut);
   }
   ASSERT_LT(ratio, 0.9f) << "no part of the chair spans its box";
-  SuggestOptions on;
-  on.query_scale.models = 5;
+  SuggestOptions on;  // the default: 5 models vote
+  ASSERT_EQ(on.query_scale.models, 5);
   const SuggestResult r = suggest_for(q, on);
   // It stops short of the box ratio (0.73 for 0.57 here: matches on the wrong scale pull
   // towards 1), but goes more than half way.
@@ -155,7 +155,9 @@ TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
   EXPECT_GE(r.query_scale, ratio - 0.05f);
   EXPECT_LT(r.query_scale - ratio, 0.5f * (1.0f - ratio)) << "box ratio " << ratio;
   EXPECT_EQ(suggest_for(whole, on).query_scale, 1.0f);
-  EXPECT_EQ(suggest_for(q).query_scale, 1.0f);  // off by default
+  SuggestOptions off;
+  off.query_scale.models = 0;
+  EXPECT_EQ(suggest_for(q, off).query_scale, 1.0f);
 }
 
 TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
