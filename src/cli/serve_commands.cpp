@@ -21,6 +21,7 @@ struct ServeArgs {
   long long max_upload_mb = 64;
   int models = 12;
   bool quiet = false;
+  std::size_t warm_up_mb = ServerOptions{}.warm_up_mb;
 };
 
 volatile std::sig_atomic_t g_stop = 0;
@@ -36,6 +37,7 @@ int run_serve(const ServeArgs& a) {
   o.max_upload_bytes = static_cast<std::size_t>(a.max_upload_mb) << 20;
   o.models = a.models;
   o.quiet = a.quiet;
+  o.warm_up_mb = a.warm_up_mb;
   Server server(o);
   server.start();
   std::printf("inspire serve: open %s  (libraries:", server.url().c_str());
@@ -63,6 +65,10 @@ void register_serve_commands(CLI::App& app, Action& action) {
   s->add_option("--max-upload-mb", sa->max_upload_mb, "Largest accepted upload in MB")->check(CLI::Range(1, 4096));
   s->add_option("--models", sa->models, "Library models per suggestion page (paper: 12)")->check(CLI::Range(1, 60));
   s->add_flag("--quiet", sa->quiet, "No request log");
+  s->add_option("--warm-up-mb", sa->warm_up_mb,
+                "Read the libraries' local signatures in the background at start, up to this many MB (about 10 "
+                "per model; 0: off, each read on first use: slower first pages)")
+      ->check(CLI::Range(0, 1 << 20));
   s->callback([&action, sa] { action = [sa] { return run_serve(*sa); }; });
 }
 

@@ -145,6 +145,8 @@ struct Lib {
   std::map<std::int64_t, int> by_id;  // model id -> index
   mutable std::mutex cache_mu;
   mutable std::map<int, std::shared_ptr<const Mesh>> cache;  // index -> mesh, original units
+  std::atomic<int> warmed{0};         // models whose local signatures the warm-up has read (ServerOptions::warm_up_mb)
+  std::atomic<bool> warming{false};   // the warm-up has this library still to do
 
   const ModelRecord& record(int i) const { return sugg->index().models()[static_cast<std::size_t>(i)]; }
   int index_of(std::int64_t id) const {
@@ -203,6 +205,7 @@ struct Server::Impl {
   std::unique_ptr<WatchFolder> watch;
   httplib::Server http;
   std::thread thread;
+  std::thread warm_thread;  // ServerOptions::warm_up_mb: library after library, until done, over budget or stopping
   int bound_port = 0;
   std::atomic<bool> stopping{false};
   std::atomic<bool> started{false};
@@ -379,7 +382,8 @@ void Server::Impl::routes() {
     for (const auto& l : libs) {
       std::map<std::string, int> classes;
       for (const auto& r : l->sugg->index().models()) classes[r.class_name]++;
-      a.push_back({{"name", l->name}, {"models", l->sugg->size()}, {"skipped", l->sugg->skipped()}, {"classes", classes}});
+      a.push_back({{"name", l->name}, {"models", l->sugg->size()}, {"skipped", l->sugg->skipped()}, {"classes", classes},
+                   {"warm", {{"done", l->warmed.load()}, {"total", l->sugg->size()}, {"active", l->warming.load()}}}});
     }
     reply_json(res, 200, {{"libraries", a}, {"models_per_page", o.models}});
   });
@@ -997,6 +1001,23 @@ int Server::start() {
     m.done = true;
     m.done_cv.notify_all();
   });
+  if (m.o.warm_up_mb > 0) {
+    for (auto& l : m.libs) l->warming = true;
+    m.warm_thread = std::thread([&m] {
+      const double budget = static_cast<double>(m.o.warm_up_mb) * 1024.0 * 1024.0;
+      double bytes = 0;
+      for (auto& l : m.libs) {
+        if (bytes < budget)
+          l->sugg->warm_up([&](int done, int) {
+            l->warmed = done;
+            const LocalSignatures& s = l->sugg->local(done - 1);
+            bytes += static_cast<double>(s.stride()) * s.size() * sizeof(std::uint16_t);
+            return bytes < budget && !m.stopping.load();
+          });
+        l->warming = false;
+      }
+    });
+  }
   return m.bound_port;
 }
 
@@ -1007,6 +1028,7 @@ void Server::stop() {
   if (m.watch) m.watch->stop();
   m.http.stop();
   if (m.thread.joinable()) m.thread.join();
+  if (m.warm_thread.joinable()) m.warm_thread.join();  // stops after the model it is on
   m.started = false;
 }
 

@@ -173,6 +173,19 @@ const LocalSignatures& SuggestionLibrary::local(int i) const {
   return lazy_->local[k];
 }
 
+int SuggestionLibrary::warm_up(const std::function<bool(int, int)>& keep_going) const {
+  for (int i = 0; i < size(); ++i) {
+    try {
+      local(i);
+      segment_shapes(i);
+    } catch (const std::exception&) {
+      // A damaged model is left to fail, with its error, when a query uses it.
+    }
+    if (keep_going && !keep_going(i + 1, size())) return i + 1;
+  }
+  return size();
+}
+
 SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const SuggestionLibraryOptions& options) {
   // Models missing any of the three blobs are left out of the index (built once, with its
   // re-ranking graph, over the usable models only).

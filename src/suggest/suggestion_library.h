@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -83,6 +84,13 @@ class SuggestionLibrary {
   // use and kept (3000 samples in 8 segments: about 8 ms of one core and 57 KB serialized,
   // signature_bench BM_SegmentShapes). Safe from several threads at once.
   const std::vector<Signature>& segment_shapes(int i) const;
+  // Reads every model's local signatures and makes its segment shapes now (what a query would
+  // otherwise wait for on its first use of the model), model by model in index order, calling
+  // keep_going(models done, models) after each; stops early when it returns false. Returns the
+  // models done. About 10 MB of memory per model once done. Safe beside queries (the per-model
+  // once flags), and from several threads at once. A model whose data is damaged is passed
+  // over here (a query that uses it gets the error).
+  int warm_up(const std::function<bool(int done, int total)>& keep_going = {}) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 
  private:

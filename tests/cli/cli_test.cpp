@@ -107,6 +107,7 @@ TEST(Cli, BadInputsGiveOneLineErrorsAndNeverDamageALibrary) {
   EXPECT_EQ(run_inspire("search " + query + " --library " + lib.string() + " --bogus").code, 2);
   EXPECT_EQ(run_inspire("search " + query + " --library " + lib.string() + " --lambda 7").code, 2);
   EXPECT_EQ(run_inspire("frobnicate").code, 2);
+  EXPECT_EQ(run_inspire("serve --library " + lib.string() + " --warm-up-mb -3").code, 2);  // refused before serving
   // A file that is not ours, as a library, is refused and left untouched.
   const fs::path notours = models.parent_path() / "notours.db";
   std::ofstream(notours) << "just some text, not a library";

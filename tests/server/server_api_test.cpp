@@ -348,6 +348,33 @@ TEST(ServerApi, ArtistWorkflow) {
   for (const auto& sg : suggestions_of(stream(t, other))) EXPECT_NE(sg["model_id"], sugg[0]["model_id"]);
 }
 
+// The library's local signatures are read in the background at start (ServerOptions::warm_up_mb),
+// with progress in /api/libraries, up to the memory budget; off, nothing is read until a page
+// needs it. Pages work either way.
+TEST(ServerApi, WarmUpReportsProgressKeepsToItsBudgetAndPagesWorkEitherWay) {
+  for (const std::size_t mb : {std::size_t{4096}, std::size_t{0}, std::size_t{1}}) {
+    const bool warm = mb > 0;
+    ServerOptions o;
+    o.warm_up_mb = mb;
+    TestServer t(o);
+    json w;
+    for (int k = 0; k < 600; ++k) {  // up to a minute
+      w = t.json_of(t.client->Get("/api/libraries"))["libraries"][0]["warm"];
+      if (!warm || !w["active"].get<bool>()) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    EXPECT_EQ(w["total"], 12) << w.dump();
+    // 1 MB holds one model's signatures at 1500 samples (about 5 MB unpacked): it stops after one.
+    EXPECT_EQ(w["done"], mb == 4096 ? 12 : mb == 1 ? 1 : 0) << w.dump();
+    EXPECT_FALSE(w["active"].get<bool>()) << w.dump();
+    const std::string sid = t.new_session();
+    upload_query(t, sid, "Chair", 2, "leg");
+    const auto ev = stream(t, sid);
+    ASSERT_FALSE(ev.empty());
+    EXPECT_EQ(ev.back().first, "done");
+  }
+}
+
 TEST(ServerApi, ClientLeavingAStreamDoesNotHurt) {
   TestServer t;
   const std::string sid = t.new_session();

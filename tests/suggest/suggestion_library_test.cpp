@@ -131,6 +131,33 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     if (i != at) {
       EXPECT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
     }
+  // The warm-up passes over the damaged model; a query using it still gets the error.
+  const SuggestionLibrary warmed = SuggestionLibrary::load(store);
+  EXPECT_EQ(warmed.warm_up(), warmed.size());
+  EXPECT_THROW((void)warmed.local(at), InputError);
+}
+
+TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
+  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  const SuggestionLibrary lazy = SuggestionLibrary::load(store);
+  std::vector<int> seen;
+  EXPECT_EQ(lazy.warm_up([&](int done, int total) {
+    EXPECT_EQ(total, lazy.size());
+    seen.push_back(done);
+    return true;
+  }), lazy.size());
+  ASSERT_EQ(seen.size(), static_cast<std::size_t>(lazy.size()));
+  for (std::size_t k = 0; k < seen.size(); ++k) EXPECT_EQ(seen[k], static_cast<int>(k) + 1);
+  // What it read is what a query reads.
+  const SuggestionLibrary eager = SuggestionLibrary::load(store, ::eager());
+  for (int i = 0; i < lazy.size(); ++i) {
+    EXPECT_EQ(lazy.local(i).to_bytes(), eager.local(i).to_bytes());
+    EXPECT_EQ(lazy.segment_shapes(i).size(), static_cast<std::size_t>(lazy.model(i).num_segments));
+  }
+  // Told to stop after the first model, it stops there.
+  const SuggestionLibrary other = SuggestionLibrary::load(store);
+  EXPECT_EQ(other.warm_up([](int, int) { return false; }), 1);
+  EXPECT_EQ(eager.warm_up(), eager.size());  // nothing to read: the eager library has it all
 }
 
 namespace {

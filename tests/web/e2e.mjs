@@ -128,6 +128,12 @@ try {
   check((await page.textContent('#shortcuts')).includes('undo'), 'shortcut list names undo');
   check(await ui(() => !!document.querySelector('#viewport canvas').getContext), 'WebGL canvas present');
   await snap('empty');
+  // The server's background warm-up of the library ends, and the label shows the model count alone.
+  await page.waitForFunction(() => {
+    const el = document.querySelector('[data-warm]');
+    return el && !el.textContent.includes('warming');
+  }, null, { timeout: 60000 });
+  check(/^\d+$/.test(await page.textContent('[data-warm]')), 'library label shows its model count once warmed');
 
   // 1. query by file pick; cards arrive one by one
   let b = await batches();

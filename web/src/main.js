@@ -456,6 +456,17 @@ document.addEventListener('keydown', (e) => {
 });
 
 // ---------------------------------------------------------------- start
+// The server reads each library's local signatures in the background at start (pages are faster
+// once it is done): "models, warming done/total" beside each library meanwhile.
+function showWarmUp(libraries) {
+  for (const l of libraries) {
+    const el = document.querySelector(`[data-warm="${CSS.escape(l.name)}"]`);
+    if (el) el.textContent = l.warm && l.warm.active ? `${l.models}, warming ${l.warm.done}/${l.warm.total}` : `${l.models}`;
+  }
+  if (!libraries.some((l) => l.warm && l.warm.active)) return;
+  setTimeout(() => api.get('api/libraries').then((r) => showWarmUp(r.libraries)).catch(() => {}), 1000);
+}
+
 async function start() {
   const st = await api.json('POST', 'api/sessions');
   app.sid = st.session;
@@ -465,7 +476,7 @@ async function start() {
   for (const l of app.libraries) {
     app.selectedLibs.add(l.name);
     const lab = document.createElement('label');
-    lab.innerHTML = `<input type="checkbox" checked data-lib="${l.name}"> ${l.name} (${l.models})`;
+    lab.innerHTML = `<input type="checkbox" checked data-lib="${l.name}"> ${l.name} (<span data-warm="${l.name}">${l.models}</span>)`;
     lab.querySelector('input').onchange = (e) => { if (e.target.checked) app.selectedLibs.add(l.name); else app.selectedLibs.delete(l.name); };
     toggles.appendChild(lab);
     const o = document.createElement('option');
@@ -473,6 +484,7 @@ async function start() {
     $('#lib-select').appendChild(o);
   }
   if (app.libraries.length > 1) $('#library-mode').hidden = false;
+  showWarmUp(app.libraries);
   if (app.libraries.length) await showLibrary(app.libraries[0].name);
   await applyState(st);
   await initWatch().catch(() => {});
