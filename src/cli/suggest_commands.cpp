@@ -84,7 +84,8 @@ int run_suggest(const SuggestArgs& a) {
     list.push_back(j);
   }
   nlohmann::json manifest = {{"query", a.mesh}, {"library", a.library}, {"suggestions", list},
-                             {"models_examined", r.models.size()}, {"seconds", r.seconds}};
+                             {"models_examined", r.models.size()}, {"seconds", r.seconds},
+                             {"query_scale", r.query_scale}};
   if (!r.reason.empty()) manifest["reason"] = r.reason;
 
   if (!a.out.empty() && !a.no_sheet) {
@@ -135,8 +136,11 @@ int run_suggest(const SuggestArgs& a) {
       std::printf("%-5d %-10s %-8.3f %-7zu %-10s %s\n", j["rank"].get<int>(), j["id"].get<std::string>().c_str(),
                   j["score"].get<double>(), j["faces"].get<std::size_t>(), j["class"].get<std::string>().c_str(),
                   j["model"].get<std::string>().c_str());
-    std::printf("(%zu suggestions from %zu models examined in %.2f s%s)\n", r.suggestions.size(), r.models.size(),
-                r.seconds, a.out.empty() ? "" : ("; files in " + a.out).c_str());
+    char scale[96] = "";
+    if (r.query_scale < 1)  // SuggestOptions::query_scale
+      std::snprintf(scale, sizeof scale, "; query matched at %.2f of its size (its parts looked large for the library)", r.query_scale);
+    std::printf("(%zu suggestions from %zu models examined in %.2f s%s%s)\n", r.suggestions.size(), r.models.size(),
+                r.seconds, scale, a.out.empty() ? "" : ("; files in " + a.out).c_str());
   }
   return 0;
 }

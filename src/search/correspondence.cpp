@@ -216,6 +216,18 @@ Eigen::VectorXf query_mean(const PartSpace& ps, const LocalSignatures& q) {
 
 void place_query(PartSpace& ps, const LocalSignatures& q, int Mp);
 
+// Runs the spin part's and the SDF-distance part's work, at once unless the build has one thread
+// (the parts' subspaces are independent; the spin part is about 3/4 of the work).
+template <class Spin, class Hist>
+void both_parts(const CorrespondenceIndexOptions& o, const Spin& spin, const Hist& hist) {
+  if ((o.build_threads < 0 ? o.threads : o.build_threads) == 1) {
+    spin();
+    hist();
+  } else {
+    tbb::parallel_invoke(spin, hist);
+  }
+}
+
 PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& table, int levels, int want_dims,
                       int fit_samples, std::uint64_t seed, int Mp) {
   PartSpace ps;
@@ -1228,13 +1240,7 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
   auto build_hist = [&] {
     m.hist = build_space(m.query, false, m.hist_table, options.feature_levels, options.hist_dims, options.fit_samples, options.seed + 1, m.Mp);
   };
-  const int build_threads = options.build_threads < 0 ? options.threads : options.build_threads;
-  if (build_threads == 1) {
-    build_spin();
-    build_hist();
-  } else {  // the two parts' subspaces are independent (the spin part is about 3/4 of the work)
-    tbb::parallel_invoke(build_spin, build_hist);
-  }
+  both_parts(options, build_spin, build_hist);
   finish_build();
 }
 
@@ -1265,14 +1271,7 @@ CorrespondenceIndex::CorrespondenceIndex(LocalSignatures query, const Correspond
     ps.mu = query_mean(ps, m.query);  // the new query's values in dims the basis never saw are left out
     place_query(ps, m.query, m.Mp);
   };
-  auto place_spin = [&] { place(m.spin, b.spin, m.spin_table); };
-  auto place_hist = [&] { place(m.hist, b.hist, m.hist_table); };
-  if ((m.options.build_threads < 0 ? m.options.threads : m.options.build_threads) == 1) {
-    place_spin();
-    place_hist();
-  } else {
-    tbb::parallel_invoke(place_spin, place_hist);
-  }
+  both_parts(m.options, [&] { place(m.spin, b.spin, m.spin_table); }, [&] { place(m.hist, b.hist, m.hist_table); });
   finish_build();
 }
 

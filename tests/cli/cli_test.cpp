@@ -164,6 +164,10 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   ASSERT_FALSE(j["suggestions"].empty()) << r.out;
   const auto first = j["suggestions"][0];
   for (const char* key : {"id", "model", "segment", "score", "rank", "faces", "bbox", "file"}) EXPECT_TRUE(first.contains(key)) << key;
+  // The scale the query was matched at (SuggestOptions::query_scale): in [0.5, 1].
+  ASSERT_TRUE(j.contains("query_scale"));
+  EXPECT_GE(j["query_scale"].get<double>(), 0.5);
+  EXPECT_LE(j["query_scale"].get<double>(), 1.0);
   EXPECT_TRUE(fs::exists(out / first["file"].get<std::string>()));
   EXPECT_TRUE(fs::exists(out / "suggestions.json"));
   EXPECT_TRUE(fs::exists(out / "contact_sheet.png"));
