@@ -1004,16 +1004,17 @@ int Server::start() {
   if (m.o.warm_up_mb > 0) {
     for (auto& l : m.libs) l->warming = true;
     m.warm_thread = std::thread([&m] {
-      const double budget = static_cast<double>(m.o.warm_up_mb) * 1024.0 * 1024.0;
-      double bytes = 0;
+      const std::size_t budget = m.o.warm_up_mb << 20;
+      std::size_t before = 0;  // bytes the libraries warmed earlier hold
       for (auto& l : m.libs) {
-        if (bytes < budget)
-          l->sugg->warm_up([&](int done, int) {
+        std::size_t now = 0;
+        if (before < budget)
+          l->sugg->warm_up([&](int done, int, std::size_t bytes) {
             l->warmed = done;
-            const LocalSignatures& s = l->sugg->local(done - 1);
-            bytes += static_cast<double>(s.stride()) * s.size() * sizeof(std::uint16_t);
-            return bytes < budget && !m.stopping.load();
+            now = bytes;
+            return before + bytes < budget && !m.stopping.load();
           });
+        before += now;
         l->warming = false;
       }
     });

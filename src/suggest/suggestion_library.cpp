@@ -173,15 +173,17 @@ const LocalSignatures& SuggestionLibrary::local(int i) const {
   return lazy_->local[k];
 }
 
-int SuggestionLibrary::warm_up(const std::function<bool(int, int)>& keep_going) const {
+int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>& keep_going) const {
+  std::size_t bytes = 0;
   for (int i = 0; i < size(); ++i) {
     try {
-      local(i);
+      const LocalSignatures& l = local(i);
+      bytes += l.stride() * static_cast<std::size_t>(l.size()) * sizeof(std::uint16_t);
       segment_shapes(i);
     } catch (const std::exception&) {
       // A damaged model is left to fail, with its error, when a query uses it.
     }
-    if (keep_going && !keep_going(i + 1, size())) return i + 1;
+    if (keep_going && !keep_going(i + 1, size(), bytes)) return i + 1;
   }
   return size();
 }

@@ -86,11 +86,11 @@ class SuggestionLibrary {
   const std::vector<Signature>& segment_shapes(int i) const;
   // Reads every model's local signatures and makes its segment shapes now (what a query would
   // otherwise wait for on its first use of the model), model by model in index order, calling
-  // keep_going(models done, models) after each; stops early when it returns false. Returns the
-  // models done. About 10 MB of memory per model once done. Safe beside queries (the per-model
+  // keep_going(models done, models, bytes of local signatures read so far) after each; stops
+  // early when it returns false. Returns the models done. About 10 MB of memory per model once done. Safe beside queries (the per-model
   // once flags), and from several threads at once. A model whose data is damaged is passed
   // over here (a query that uses it gets the error).
-  int warm_up(const std::function<bool(int done, int total)>& keep_going = {}) const;
+  int warm_up(const std::function<bool(int done, int total, std::size_t bytes)>& keep_going = {}) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 
  private:

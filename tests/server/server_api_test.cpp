@@ -11,6 +11,8 @@
 #include <thread>
 
 #include "io/load_mesh.h"
+#include "library/model_blobs.h"
+#include "library/store.h"
 #include "server/mesh_codec.h"
 #include "server_fixture.h"
 
@@ -373,6 +375,32 @@ TEST(ServerApi, WarmUpReportsProgressKeepsToItsBudgetAndPagesWorkEitherWay) {
     ASSERT_FALSE(ev.empty());
     EXPECT_EQ(ev.back().first, "done");
   }
+}
+
+// A model whose stored local signatures are damaged: the warm-up passes over it (no crash, the
+// others are read), and the server goes on serving.
+TEST(ServerApi, WarmUpPassesOverADamagedModel) {
+  const fs::path copy = fs::temp_directory_path() / ("inspire-warm-damaged-" + std::to_string(::getpid()) + ".inspire");
+  fs::copy_file(server_test_library(), copy, fs::copy_options::overwrite_existing);
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    ASSERT_TRUE(rw.add_blobs(rw.models().front().id, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}));
+  }
+  {
+    ServerOptions o;
+    o.libraries = {copy};
+    TestServer t(o);
+    json w;
+    for (int k = 0; k < 600; ++k) {
+      w = t.json_of(t.client->Get("/api/libraries"))["libraries"][0]["warm"];
+      if (!w["active"].get<bool>()) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    EXPECT_EQ(w["done"], 12) << w.dump();
+    EXPECT_FALSE(w["active"].get<bool>()) << w.dump();
+    expect_alive(t);
+  }
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(copy.string() + suffix);
 }
 
 TEST(ServerApi, ClientLeavingAStreamDoesNotHurt) {

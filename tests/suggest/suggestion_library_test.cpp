@@ -141,8 +141,11 @@ TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
   const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
   const SuggestionLibrary lazy = SuggestionLibrary::load(store);
   std::vector<int> seen;
-  EXPECT_EQ(lazy.warm_up([&](int done, int total) {
+  std::size_t last = 0;
+  EXPECT_EQ(lazy.warm_up([&](int done, int total, std::size_t bytes) {
     EXPECT_EQ(total, lazy.size());
+    EXPECT_GT(bytes, last);  // every model adds its signatures
+    last = bytes;
     seen.push_back(done);
     return true;
   }), lazy.size());
@@ -156,7 +159,7 @@ TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
   }
   // Told to stop after the first model, it stops there.
   const SuggestionLibrary other = SuggestionLibrary::load(store);
-  EXPECT_EQ(other.warm_up([](int, int) { return false; }), 1);
+  EXPECT_EQ(other.warm_up([](int, int, std::size_t) { return false; }), 1);
   EXPECT_EQ(eager.warm_up(), eager.size());  // nothing to read: the eager library has it all
 }
 
