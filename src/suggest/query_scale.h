@@ -12,9 +12,10 @@
 // parts the query and the model share, so distances between pairs of such matched samples, on
 // the model over on the query, give the scale the query's unit cube is off by. The median over
 // a fixed subsample of pairs per model, then the median over the models. It stops short of the
-// full correction (the matches are made at the wrong scale, which pulls towards 1: a synthetic
-// chair whose box lost 43% gets 0.73, tests/suggest/suggest_test.cpp). Our addition, not in
-// Chaudhuri & Koltun 2010.
+// full correction: a synthetic chair whose box lost 43% gets 0.73 (tests/suggest/suggest_test.cpp).
+// Matching again at 0.73 and estimating again gives about 1 (above the trigger), so the
+// shortfall is the estimator's own, not the matches' being made at the wrong scale. Our
+// addition, not in Chaudhuri & Koltun 2010.
 #pragma once
 
 #include <vector>

@@ -149,8 +149,8 @@ TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
   SuggestOptions on;  // the default: 5 models vote
   ASSERT_EQ(on.query_scale.models, 5);
   const SuggestResult r = suggest_for(q, on);
-  // It stops short of the box ratio (0.73 for 0.57 here: matches on the wrong scale pull
-  // towards 1), but goes more than half way.
+  // It stops short of the box ratio (0.73 for 0.57 here; see suggest/query_scale.h), but goes
+  // more than half way.
   EXPECT_LT(r.query_scale, 0.97f);
   EXPECT_GE(r.query_scale, ratio - 0.05f);
   EXPECT_LT(r.query_scale - ratio, 0.5f * (1.0f - ratio)) << "box ratio " << ratio;
