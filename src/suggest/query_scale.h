@@ -14,7 +14,12 @@
 // a fixed subsample of pairs per model, then the median over the models. It stops short of the
 // full correction: a synthetic chair whose box lost 43% gets 0.73 (tests/suggest/suggest_test.cpp).
 // Matching again at 0.73 and estimating again gives about 1 (above the trigger), so the
-// shortfall is the estimator's own, not the matches' being made at the wrong scale. Our
+// shortfall is the estimator's own, not the matches' being made at the wrong scale. On real
+// data it is weak: over the 1056 LPSB tests the rescaled queries' estimates hardly follow the
+// true box ratio (log-log slope 0.05), half the tests whose box lost over 40% are not rescaled,
+// and 148 of the 728 whose box did not shrink are (median estimate 0.94). Its gain is the cut
+// queries it catches (109: hit@12 92 -> 97) less its false alarms (161: 129 -> 127); a lower
+// trigger does not help (replayed: 0.95 0.717 / 0.851 / 0.776, 0.90 0.717 / 0.852 / 0.776). Our
 // addition, not in Chaudhuri & Koltun 2010.
 #pragma once
 
