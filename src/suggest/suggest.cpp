@@ -263,11 +263,9 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
   std::optional<CorrespondenceIndex> built;
   arena.execute([&] { built.emplace(query.local, co); });
   // The query's scale (SuggestOptions::query_scale): the first usable models of the walk are
-  // matched and vote. When the scale is off, the query's local signatures are made again at
-  // the estimate (and placed in the index's subspaces); otherwise those matches are the models'
-  // own (kept in `voter_matches` for work_on).
-  const LocalSignatures* query_local = &query.local;
-  LocalSignatures rescaled;
+  // matched and vote. When the estimate is below the trigger, the query's local signatures are
+  // made again at that scale and placed in the index's subspaces (the index keeps them);
+  // otherwise those matches are the models' own (kept in `voter_matches` for work_on).
   std::vector<int> voters;
   std::vector<CorrespondenceResult> voter_matches;
   if (o.query_scale.models > 0) {
@@ -288,14 +286,12 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       voter_matches.clear();
       const SampleSet samples = rescale_samples(query.analysis.samples, scale, o.query_scale.scale_sdf);
       arena.execute([&] {
-        rescaled = compute_local_signatures(samples, o.local).signatures;
         // The first index's subspaces serve the rescaled signatures (same shape, nearly the same
         // features): all 1056 LPSB tests give the same figures as a fresh fit (0.719 / 0.854 /
         // 0.776 against 0.719 / 0.854 / 0.777), and Ant/81's page in a fresh server 1.04-1.08 s
         // instead of 1.18-1.19 s.
-        *built = CorrespondenceIndex(rescaled, *built);
+        *built = CorrespondenceIndex(compute_local_signatures(samples, o.local).signatures, *built);
       });
-      query_local = &rescaled;
     }
   }
   const CorrespondenceIndex& correspondence = *built;
@@ -324,7 +320,7 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
       const auto kept = std::find(voters.begin(), voters.end(), mi);
       if (kept != voters.end()) cr = std::move(voter_matches[static_cast<std::size_t>(kept - voters.begin())]);  // worked on once
       else cr = correspondence.match(*local);  // one thread (options.threads is for the build)
-      const std::vector<float> means = segment_means(cr, query_local->size(), m, o);
+      const std::vector<float> means = segment_means(cr, correspondence.query().size(), m, o);
       std::vector<float> gain = o.removal_weight > 0 ? removal_gain[static_cast<std::size_t>(mi)] : std::vector<float>();
       gain.resize(means.size(), 0.0f);
       // Eligible segments: the best-matched one stands for "what the query has" (see
