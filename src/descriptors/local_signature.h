@@ -35,7 +35,11 @@ struct LocalSignatureOptions {
   float spin_extent = 1.7320508f;      // alpha in [0, e], beta in [-e, e]; sqrt(3) spans the unit cube
   int sdf_bins = 16;                   // SDF axis of the SDF-distance histogram, power of 2
   int dist_bins = 16;                  // distance axis of the SDF-distance histogram, power of 2
-  float radius = 0.15f;                // neighbourhood radius of the SDF-distance histogram (unit cube)
+  // Neighbourhood radius of the SDF-distance histogram (unit cube). LPSB part completion (100
+  // tests, library re-indexed each time), hit@4 / hit@12 / novelty@12: 0.15 0.66 / 0.81 / 0.776,
+  // 0.08 0.67 / 0.82 / 0.768, 0.25 0.64 / 0.83 / 0.763; spin_extent 1.0 instead of sqrt(3):
+  // 0.66 / 0.81 / 0.771.
+  float radius = 0.15f;
   float sdf_max = 0.5f;                // SDF axis covers [0, sdf_max] (larger values clamp to the last bin)
   float attenuation = 0.5f;            // pyramid match: weight of level l is attenuation^l (as D3)
   NormalOrientation orientation = NormalOrientation::kAuto;  // how the spin image's normal is signed

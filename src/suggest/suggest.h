@@ -64,7 +64,16 @@ struct SuggestOptions {
   // the cut part, 50.9% with the defaults: segment means of each sample's best SDF-distance-only
   // or spin-only match 38% / 32% alone, at most 51.6% as a factor; the presence of each
   // sample in an entropic semi-relaxed transport of the query onto the model over the 24
-  // candidates per sample (query side exact) 47.8% alone, at most 51.7% as a factor.
+  // candidates per sample (query side exact) 47.8% alone, at most 51.7% as a factor. Later
+  // (100 tests at the current defaults: 0.66 / 0.81 / 0.776, first candidate the cut part in
+  // 64.1% of the same-class models that have it), each sample's score multiplied by the
+  // intersection of its and its match's geodesic distance distributions (64 landmarks, 16 bins
+  // of distance over the mean geodesic distance, Hilaga et al. 2001): 0.62 / 0.81 / 0.773
+  // (62.3%); the same with power 0.5 0.65 / 0.81 / 0.777, 3 0.60 / 0.79 / 0.767; matching by
+  // geodesic distribution times SDF-distance histogram instead of the spin image 0.63 / 0.79 /
+  // 0.758 (59.9%); the SDF-distance histograms compared by containment (the query's
+  // neighbourhood inside the model's, masses from neighbour counts), meant for parts next to
+  // the cut, all 1056 tests 0.721 / 0.856 / 0.775 against 0.719 / 0.854 / 0.776.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
