@@ -101,7 +101,8 @@ nlohmann::json eval_retrieval(const EvalArgs& a, const ProgressFn& progress) {
   return to_json(evaluate_retrieval(a.library_data, q, o, progress));
 }
 
-// Rand Index error against the human segmentations and the part labels (BRIEF.md);
+// Rand Index error against the human segmentations and the part labels (BRIEF.md), and the part
+// overlap with the label pieces (eval/part_overlap.h);
 // --per-model also lists every model.
 nlohmann::json eval_segmentation(const EvalArgs& a, const ProgressFn& progress) {
   return to_json(evaluate_segmentation(a.library_data, analyze_options<SegmentationEvalOptions>(a), progress), a.per_model);
@@ -160,7 +161,7 @@ void register_eval_commands(CLI::App& app, Action& action) {
       ->add_flag("--no-rerank", ra->no_rerank, "Score D3 by raw similarity only (paper), without the neighbourhood re-ranking");
 
   auto ga = std::make_shared<EvalArgs>();
-  add_eval(eval, action, "segmentation", "Segmentation: Rand Index error against human segmentations and labels", ga,
+  add_eval(eval, action, "segmentation", "Segmentation: Rand Index error against human segmentations and labels, part overlap with the label pieces", ga,
            eval_segmentation)
       ->add_flag("--per-model", ga->per_model, "Also list every model's figures");
 

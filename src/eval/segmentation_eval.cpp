@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "descriptors/shape_diameter.h"
 #include "eval/labeled_model.h"
+#include "eval/part_overlap.h"
 #include "eval/rand_index.h"
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
@@ -139,7 +140,18 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
       s.rand_index_error = humans.empty() ? -1.0 : rand_index_error_mean(seg.face_segment, humans);
       for (const auto& h : humans) s.human_segments += count_segments(h);
       if (!humans.empty()) s.human_segments /= static_cast<double>(humans.size());
-      s.rand_index_error_labels = labels ? rand_index_error(seg.face_segment, label_pieces(mesh, labels->face_label)) : -1.0;
+      if (labels) {
+        const std::vector<int> pieces = label_pieces(mesh, labels->face_label);
+        s.rand_index_error_labels = rand_index_error(seg.face_segment, pieces);
+        const std::vector<float> area = face_areas(mesh);
+        const PartOverlapResult po = part_overlap(seg.face_segment, pieces, std::vector<double>(area.begin(), area.end()));
+        if (po.parts > 0) {
+          s.part_iou_labels = po.mean_iou;
+          s.part_recall_labels = po.recall;
+        }
+      } else {
+        s.rand_index_error_labels = -1.0;
+      }
       scores[i] = std::move(s);
     } catch (const std::exception& e) {
       errors[i] = files[i].string() + ": " + e.what();
@@ -149,8 +161,8 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
 
   SegmentationEvalResult r;
   struct Acc {
-    double ri = 0, ril = 0, segs = 0;
-    int n_ri = 0, n_ril = 0, n = 0;
+    double ri = 0, ril = 0, piou = 0, prec = 0, segs = 0;
+    int n_ri = 0, n_ril = 0, n_part = 0, n = 0;
   };
   std::map<std::string, Acc> per_class;
   Acc all;
@@ -173,6 +185,11 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
         a->ril += s.rand_index_error_labels;
         ++a->n_ril;
       }
+      if (s.part_iou_labels >= 0) {
+        a->piou += s.part_iou_labels;
+        a->prec += s.part_recall_labels;
+        ++a->n_part;
+      }
     }
     human_segs += s.human_segments;
     secs += s.seconds;
@@ -191,10 +208,14 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
   }
   r.rand_index_error = all.n_ri ? all.ri / all.n_ri : 0.0;
   r.rand_index_error_labels = all.n_ril ? all.ril / all.n_ril : 0.0;
+  r.part_iou_labels = all.n_part ? all.piou / all.n_part : 0.0;
+  r.part_recall_labels = all.n_part ? all.prec / all.n_part : 0.0;
   r.per_class = nlohmann::json::object();
   for (const auto& [cls, a] : per_class)
     r.per_class[cls] = {{"rand_index_error", a.n_ri ? a.ri / a.n_ri : 0.0},
                         {"rand_index_error_labels", a.n_ril ? a.ril / a.n_ril : 0.0},
+                        {"part_iou_labels", a.n_part ? a.piou / a.n_part : 0.0},
+                        {"part_recall_labels", a.n_part ? a.prec / a.n_part : 0.0},
                         {"segments", a.n ? a.segs / a.n : 0.0},
                         {"count", a.n}};
   return r;
@@ -203,6 +224,8 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
 nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
   nlohmann::json j = {{"rand_index_error", r.rand_index_error},
                       {"rand_index_error_labels", r.rand_index_error_labels},
+                      {"part_iou_labels", r.part_iou_labels},
+                      {"part_recall_labels", r.part_recall_labels},
                       {"segments_per_model", r.segments_per_model},
                       {"human_segments_per_model", r.human_segments_per_model},
                       {"seconds_per_model", r.seconds_per_model},
@@ -223,6 +246,8 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                    {"human_segments", s.human_segments},
                    {"rand_index_error", s.rand_index_error},
                    {"rand_index_error_labels", s.rand_index_error_labels},
+                   {"part_iou_labels", s.part_iou_labels},
+                   {"part_recall_labels", s.part_recall_labels},
                    {"seconds", s.seconds}});
     j["models"] = m;
   }

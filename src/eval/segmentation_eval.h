@@ -2,7 +2,8 @@
 // measure quality"): the Princeton Segmentation Benchmark's Rand Index error (Chen, Golovinskiy
 // and Funkhouser 2009) of our face segmentation against every human segmentation of a model
 // (<id>_seg/*.seg), averaged per model, then over models; and the same against the model's part
-// labels (<id>_labels.txt) split into connected pieces.
+// labels (<id>_labels.txt) split into connected pieces, with the part-level overlap of
+// eval/part_overlap.h against those pieces.
 #pragma once
 
 #include <filesystem>
@@ -32,6 +33,8 @@ struct SegmentationModelScore {
   double human_segments = 0;       // mean segment count of those
   double rand_index_error = 0;     // mean 1 - RI against the human segmentations (-1: none)
   double rand_index_error_labels = 0;  // 1 - RI against the labels split into pieces (-1: none)
+  double part_iou_labels = -1;     // eval/part_overlap.h against the label pieces: mean best IoU (-1: none)
+  double part_recall_labels = -1;  // ... share of label pieces matched by one segment at IoU >= 0.5
   double seconds = 0;              // segment_mesh alone: CPU seconds of the one thread it ran on
   double wall_seconds = 0;         // the same in wall time (inflated when the machine is busy)
   double analysis_seconds = 0;     // loading, normalization, sampling and SDF, one core (wall)
@@ -40,6 +43,8 @@ struct SegmentationModelScore {
 struct SegmentationEvalResult {
   double rand_index_error = 0;         // mean over models with human segmentations
   double rand_index_error_labels = 0;  // mean over models with a labels file
+  double part_iou_labels = 0;          // mean over models with label pieces of >= 1% of the area
+  double part_recall_labels = 0;       // (eval/part_overlap.h): best IoU, share matched at 0.5
   double segments_per_model = 0;       // our mean segment count
   double human_segments_per_model = 0; // mean segment count of the human segmentations
   double seconds_per_model = 0;        // segment_mesh alone, one core (thread CPU time), mean
@@ -48,7 +53,8 @@ struct SegmentationEvalResult {
   double analysis_seconds_per_model = 0;  // loading, sampling + SDF before it, one core (wall), mean
   int count = 0;                       // models measured
   int failed = 0;                      // models that could not be read or segmented
-  nlohmann::json per_class;            // {"Class": {"rand_index_error", "rand_index_error_labels", "segments", "count"}}
+  nlohmann::json per_class;            // {"Class": {"rand_index_error", "rand_index_error_labels", "part_iou_labels",
+                                       //  "part_recall_labels", "segments", "count"}}
   std::vector<SegmentationModelScore> models;
   std::vector<std::string> errors;     // "path: message" of each failed model
 };

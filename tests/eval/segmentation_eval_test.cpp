@@ -28,6 +28,11 @@ TEST(SegmentationEval, SmallRealDataBelowCeiling) {
   // transfer's boundary term went from 1 to 40.
   EXPECT_LE(r.rand_index_error, 0.125);
   EXPECT_LE(r.rand_index_error_labels, 0.10);
+  // Part level (eval/part_overlap.h), measured 0.739 mean best IoU and 0.805 of the label pieces
+  // matched at IoU 0.5 (3 per class).
+  EXPECT_GE(r.part_iou_labels, 0.69);
+  EXPECT_GE(r.part_recall_labels, 0.75);
+  EXPECT_LE(r.part_recall_labels, 1.0);
   EXPECT_GT(r.rand_index_error, 0.0);
   EXPECT_EQ(r.per_class.size(), 19u);
   for (const auto& [cls, v] : r.per_class.items()) {

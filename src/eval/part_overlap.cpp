@@ -1,0 +1,50 @@
+#include "eval/part_overlap.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <utility>
+
+#include "core/error.h"
+
+namespace inspire {
+
+PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vector<int>& reference,
+                               const std::vector<double>& face_area, const PartOverlapOptions& o) {
+  if (segments.size() != reference.size() || segments.size() != face_area.size())
+    throw InputError("part overlap: " + std::to_string(segments.size()) + " segment ids, " + std::to_string(reference.size()) +
+                     " reference ids and " + std::to_string(face_area.size()) + " face areas (must be equal)");
+  std::map<int, double> seg_area, part_area;
+  std::map<std::pair<int, int>, double> both;  // (part, segment) -> shared area
+  double total = 0;
+  for (std::size_t f = 0; f < segments.size(); ++f) {
+    const double a = std::max(0.0, face_area[f]);
+    total += a;
+    if (segments[f] >= 0) seg_area[segments[f]] += a;
+    if (reference[f] >= 0) part_area[reference[f]] += a;
+    if (segments[f] >= 0 && reference[f] >= 0) both[{reference[f], segments[f]}] += a;
+  }
+  PartOverlapResult r;
+  if (!(total > 0)) return r;
+  std::map<int, double> best;
+  for (const auto& [key, shared] : both) {
+    const auto [part, seg] = key;
+    const double uni = part_area[part] + seg_area[seg] - shared;
+    if (uni > 0) best[part] = std::max(best[part], shared / uni);
+  }
+  int matched = 0;
+  for (const auto& [part, area] : part_area) {
+    if (area < o.min_part_share * total) continue;
+    const double iou = best.count(part) ? best[part] : 0.0;
+    ++r.parts;
+    r.mean_iou += iou;
+    matched += iou >= o.match_iou;
+  }
+  if (r.parts > 0) {
+    r.mean_iou /= r.parts;
+    r.recall = static_cast<double>(matched) / r.parts;
+  }
+  return r;
+}
+
+}  // namespace inspire

@@ -1,0 +1,31 @@
+// Part-level agreement of a segmentation with reference parts: for every reference part, the
+// best intersection-over-union (by surface area) of one of our segments with it. Not in the
+// Princeton benchmark, whose Rand Index is dominated by the large segments and barely weighs
+// whether a small part (a leg, a finger, an antenna) is a segment of its own; that is what part
+// suggestions need (a suggestion is one segment). Its use here follows the oracle measurement of
+// issue 4: with the library's segments replaced by the labels' connected pieces, part
+// completion on LPSB goes from hit@12 / novelty@12 0.854 / 0.776 to 0.894 / 0.808.
+#pragma once
+
+#include <vector>
+
+namespace inspire {
+
+struct PartOverlapOptions {
+  double min_part_share = 0.01;  // reference parts below this share of the area are not counted
+  double match_iou = 0.5;        // a part is matched when its best IoU is at least this
+};
+
+struct PartOverlapResult {
+  int parts = 0;          // reference parts counted
+  double mean_iou = 0;    // mean over them of the best IoU with one segment, in [0, 1]
+  double recall = 0;      // share of them matched (best IoU >= match_iou)
+};
+
+// segments, reference: one id per face (F entries each, ids >= 0; negative ids belong to no
+// segment or part); face_area: F areas (any unit, >= 0). Throws InputError when the sizes differ.
+// No counted part (or zero area) gives parts = 0 and zeros.
+PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vector<int>& reference,
+                               const std::vector<double>& face_area, const PartOverlapOptions& options = {});
+
+}  // namespace inspire

@@ -1,0 +1,70 @@
+#include "eval/part_overlap.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+using namespace inspire;
+
+namespace {
+const std::vector<double> kUnit(8, 1.0);  // eight faces of equal area
+}
+
+TEST(PartOverlap, IdenticalSegmentationMatchesEveryPart) {
+  const std::vector<int> parts = {0, 0, 1, 1, 2, 2, 2, 2};
+  const std::vector<int> segs = {5, 5, 3, 3, 9, 9, 9, 9};  // other ids, same partition
+  const PartOverlapResult r = part_overlap(segs, parts, kUnit);
+  EXPECT_EQ(r.parts, 3);
+  EXPECT_DOUBLE_EQ(r.mean_iou, 1.0);
+  EXPECT_DOUBLE_EQ(r.recall, 1.0);
+}
+
+TEST(PartOverlap, MergedSmallPartsAreNotMatched) {
+  // Parts 0 and 1 (two faces each) merged into one segment: each has IoU 2/4 = 0.5 with it; the
+  // large part is kept whole.
+  const std::vector<int> parts = {0, 0, 1, 1, 2, 2, 2, 2};
+  const std::vector<int> merged = {0, 0, 0, 0, 1, 1, 1, 1};
+  PartOverlapResult r = part_overlap(merged, parts, kUnit);
+  EXPECT_EQ(r.parts, 3);
+  EXPECT_NEAR(r.mean_iou, (0.5 + 0.5 + 1.0) / 3, 1e-12);
+  EXPECT_NEAR(r.recall, 1.0, 1e-12);  // IoU 0.5 reaches the default match_iou
+  PartOverlapOptions strict;
+  strict.match_iou = 0.6;
+  r = part_overlap(merged, parts, kUnit, strict);
+  EXPECT_NEAR(r.recall, 1.0 / 3, 1e-12);
+  // Everything in one segment: every part's IoU is its share of the whole.
+  const std::vector<int> one(8, 0);
+  r = part_overlap(one, parts, kUnit);
+  EXPECT_NEAR(r.mean_iou, (0.25 + 0.25 + 0.5) / 3, 1e-12);
+  EXPECT_NEAR(r.recall, 1.0 / 3, 1e-12);
+}
+
+TEST(PartOverlap, AreasWeighAndTinyPartsAreSkipped) {
+  const std::vector<int> parts = {0, 0, 1, 1};
+  const std::vector<int> segs = {0, 1, 1, 1};  // face 1 (part 0) went to part 1's segment
+  // Face 1 is tiny: part 0 is still almost all in segment 0.
+  const std::vector<double> area = {1.0, 0.01, 1.0, 1.0};
+  PartOverlapResult r = part_overlap(segs, parts, area);
+  EXPECT_EQ(r.parts, 2);
+  EXPECT_GT(r.mean_iou, 0.98);
+  EXPECT_DOUBLE_EQ(r.recall, 1.0);
+  // A part below min_part_share of the area does not count.
+  PartOverlapOptions o;
+  o.min_part_share = 0.4;
+  r = part_overlap(segs, {0, 1, 1, 1}, {0.1, 1.0, 1.0, 1.0}, o);
+  EXPECT_EQ(r.parts, 1);
+  // Faces outside any segment (negative id) belong to none: the part is only partly covered.
+  r = part_overlap({-1, -1, 1, 1}, parts, {1.0, 1.0, 1.0, 1.0});
+  EXPECT_EQ(r.parts, 2);
+  EXPECT_DOUBLE_EQ(r.mean_iou, 0.5);  // part 0 has no segment, part 1 is matched exactly
+}
+
+TEST(PartOverlap, BadInputIsAnError) {
+  EXPECT_THROW(part_overlap({0, 1}, {0}, {1.0, 1.0}), InputError);
+  EXPECT_THROW(part_overlap({0}, {0}, {}), InputError);
+  const PartOverlapResult r = part_overlap({}, {}, {});
+  EXPECT_EQ(r.parts, 0);
+  EXPECT_EQ(r.mean_iou, 0.0);
+  const PartOverlapResult z = part_overlap({0, 0}, {0, 0}, {0.0, 0.0});  // no area
+  EXPECT_EQ(z.parts, 0);
+}
