@@ -10,7 +10,7 @@
 namespace inspire {
 
 PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vector<int>& reference,
-                               const std::vector<double>& face_area, const PartOverlapOptions& o) {
+                               const std::vector<float>& face_area, const PartOverlapOptions& o) {
   if (segments.size() != reference.size() || segments.size() != face_area.size())
     throw InputError("part overlap: " + std::to_string(segments.size()) + " segment ids, " + std::to_string(reference.size()) +
                      " reference ids and " + std::to_string(face_area.size()) + " face areas (must be equal)");
@@ -18,7 +18,7 @@ PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vect
   std::map<std::pair<int, int>, double> both;  // (part, segment) -> shared area
   double total = 0;
   for (std::size_t f = 0; f < segments.size(); ++f) {
-    const double a = std::max(0.0, face_area[f]);
+    const double a = std::max(0.0, static_cast<double>(face_area[f]));
     total += a;
     if (segments[f] >= 0) seg_area[segments[f]] += a;
     if (reference[f] >= 0) part_area[reference[f]] += a;

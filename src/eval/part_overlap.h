@@ -26,6 +26,6 @@ struct PartOverlapResult {
 // segment or part); face_area: F areas (any unit, >= 0). Throws InputError when the sizes differ.
 // No counted part (or zero area) gives parts = 0 and zeros.
 PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vector<int>& reference,
-                               const std::vector<double>& face_area, const PartOverlapOptions& options = {});
+                               const std::vector<float>& face_area, const PartOverlapOptions& options = {});
 
 }  // namespace inspire

@@ -143,8 +143,7 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
       if (labels) {
         const std::vector<int> pieces = label_pieces(mesh, labels->face_label);
         s.rand_index_error_labels = rand_index_error(seg.face_segment, pieces);
-        const std::vector<float> area = face_areas(mesh);
-        const PartOverlapResult po = part_overlap(seg.face_segment, pieces, std::vector<double>(area.begin(), area.end()));
+        const PartOverlapResult po = part_overlap(seg.face_segment, pieces, face_areas(mesh));
         if (po.parts > 0) {
           s.part_iou_labels = po.mean_iou;
           s.part_recall_labels = po.recall;

@@ -178,7 +178,7 @@ int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>&
   for (int i = 0; i < size(); ++i) {
     try {
       const LocalSignatures& l = local(i);
-      bytes += l.stride() * static_cast<std::size_t>(l.size()) * sizeof(std::uint16_t);
+      bytes += l.memory_bytes();
       segment_shapes(i);
     } catch (const std::exception&) {
       // A damaged model is left to fail, with its error, when a query uses it.

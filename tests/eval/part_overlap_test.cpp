@@ -7,7 +7,7 @@
 using namespace inspire;
 
 namespace {
-const std::vector<double> kUnit(8, 1.0);  // eight faces of equal area
+const std::vector<float> kUnit(8, 1.0f);  // eight faces of equal area
 }
 
 TEST(PartOverlap, IdenticalSegmentationMatchesEveryPart) {
@@ -43,7 +43,7 @@ TEST(PartOverlap, AreasWeighAndTinyPartsAreSkipped) {
   const std::vector<int> parts = {0, 0, 1, 1};
   const std::vector<int> segs = {0, 1, 1, 1};  // face 1 (part 0) went to part 1's segment
   // Face 1 is tiny: part 0 is still almost all in segment 0.
-  const std::vector<double> area = {1.0, 0.01, 1.0, 1.0};
+  const std::vector<float> area = {1.0f, 0.01f, 1.0f, 1.0f};
   PartOverlapResult r = part_overlap(segs, parts, area);
   EXPECT_EQ(r.parts, 2);
   EXPECT_GT(r.mean_iou, 0.98);
