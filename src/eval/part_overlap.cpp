@@ -26,23 +26,32 @@ PartOverlapResult part_overlap(const std::vector<int>& segments, const std::vect
   }
   PartOverlapResult r;
   if (!(total > 0)) return r;
-  std::map<int, double> best;
+  std::map<int, double> best, held;  // per part: best IoU; largest share of it in one segment
   for (const auto& [key, shared] : both) {
     const auto [part, seg] = key;
     const double uni = part_area[part] + seg_area[seg] - shared;
     if (uni > 0) best[part] = std::max(best[part], shared / uni);
+    if (part_area[part] > 0) held[part] = std::max(held[part], shared / part_area[part]);
   }
-  int matched = 0;
+  int matched = 0, merged = 0, split = 0;
   for (const auto& [part, area] : part_area) {
     if (area < o.min_part_share * total) continue;
     const double iou = best.count(part) ? best[part] : 0.0;
+    const double in_one = held.count(part) ? held[part] : 0.0;
     ++r.parts;
     r.mean_iou += iou;
-    matched += iou >= o.match_iou;
+    if (iou >= o.match_iou)
+      ++matched;
+    else if (in_one >= o.inside_coverage)
+      ++merged;
+    else if (in_one < o.split_coverage)
+      ++split;
   }
   if (r.parts > 0) {
     r.mean_iou /= r.parts;
     r.recall = static_cast<double>(matched) / r.parts;
+    r.merged = static_cast<double>(merged) / r.parts;
+    r.split = static_cast<double>(split) / r.parts;
   }
   return r;
 }

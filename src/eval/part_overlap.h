@@ -14,12 +14,19 @@ namespace inspire {
 struct PartOverlapOptions {
   double min_part_share = 0.01;  // reference parts below this share of the area are not counted
   double match_iou = 0.5;        // a part is matched when its best IoU is at least this
+  double inside_coverage = 0.7;  // an unmatched part with this share in one segment counts as merged
+  double split_coverage = 0.5;   // an unmatched part with less than this in every segment counts as split
 };
 
 struct PartOverlapResult {
   int parts = 0;          // reference parts counted
   double mean_iou = 0;    // mean over them of the best IoU with one segment, in [0, 1]
   double recall = 0;      // share of them matched (best IoU >= match_iou)
+  // Why the others were missed, as shares of all counted parts (recall + merged + split <= 1;
+  // the rest straddle segment boundaries): merged, most of the part (>= inside_coverage) lies in
+  // one larger segment (too few segments); split, no segment holds split_coverage of it (too many).
+  double merged = 0;
+  double split = 0;
 };
 
 // segments, reference: one id per face (F entries each, ids >= 0; negative ids belong to no

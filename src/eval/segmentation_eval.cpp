@@ -147,6 +147,8 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
         if (po.parts > 0) {
           s.part_iou_labels = po.mean_iou;
           s.part_recall_labels = po.recall;
+          s.part_merged_labels = po.merged;
+          s.part_split_labels = po.split;
         }
       } else {
         s.rand_index_error_labels = -1.0;
@@ -160,7 +162,7 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
 
   SegmentationEvalResult r;
   struct Acc {
-    double ri = 0, ril = 0, piou = 0, prec = 0, segs = 0;
+    double ri = 0, ril = 0, piou = 0, prec = 0, pmerged = 0, psplit = 0, segs = 0;
     int n_ri = 0, n_ril = 0, n_part = 0, n = 0;
   };
   std::map<std::string, Acc> per_class;
@@ -187,6 +189,8 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
       if (s.part_iou_labels >= 0) {
         a->piou += s.part_iou_labels;
         a->prec += s.part_recall_labels;
+        a->pmerged += s.part_merged_labels;
+        a->psplit += s.part_split_labels;
         ++a->n_part;
       }
     }
@@ -209,12 +213,16 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
   r.rand_index_error_labels = all.n_ril ? all.ril / all.n_ril : 0.0;
   r.part_iou_labels = all.n_part ? all.piou / all.n_part : 0.0;
   r.part_recall_labels = all.n_part ? all.prec / all.n_part : 0.0;
+  r.part_merged_labels = all.n_part ? all.pmerged / all.n_part : 0.0;
+  r.part_split_labels = all.n_part ? all.psplit / all.n_part : 0.0;
   r.per_class = nlohmann::json::object();
   for (const auto& [cls, a] : per_class)
     r.per_class[cls] = {{"rand_index_error", a.n_ri ? a.ri / a.n_ri : 0.0},
                         {"rand_index_error_labels", a.n_ril ? a.ril / a.n_ril : 0.0},
                         {"part_iou_labels", a.n_part ? a.piou / a.n_part : 0.0},
                         {"part_recall_labels", a.n_part ? a.prec / a.n_part : 0.0},
+                        {"part_merged_labels", a.n_part ? a.pmerged / a.n_part : 0.0},
+                        {"part_split_labels", a.n_part ? a.psplit / a.n_part : 0.0},
                         {"segments", a.n ? a.segs / a.n : 0.0},
                         {"count", a.n}};
   return r;
@@ -225,6 +233,8 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                       {"rand_index_error_labels", r.rand_index_error_labels},
                       {"part_iou_labels", r.part_iou_labels},
                       {"part_recall_labels", r.part_recall_labels},
+                      {"part_merged_labels", r.part_merged_labels},
+                      {"part_split_labels", r.part_split_labels},
                       {"segments_per_model", r.segments_per_model},
                       {"human_segments_per_model", r.human_segments_per_model},
                       {"seconds_per_model", r.seconds_per_model},
@@ -247,6 +257,8 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                    {"rand_index_error_labels", s.rand_index_error_labels},
                    {"part_iou_labels", s.part_iou_labels},
                    {"part_recall_labels", s.part_recall_labels},
+                   {"part_merged_labels", s.part_merged_labels},
+                   {"part_split_labels", s.part_split_labels},
                    {"seconds", s.seconds}});
     j["models"] = m;
   }

@@ -35,6 +35,8 @@ struct SegmentationModelScore {
   double rand_index_error_labels = 0;  // 1 - RI against the labels split into pieces (-1: none)
   double part_iou_labels = -1;     // eval/part_overlap.h against the label pieces: mean best IoU (-1: none)
   double part_recall_labels = -1;  // ... share of label pieces matched by one segment at IoU >= 0.5
+  double part_merged_labels = -1;  // ... share missed inside a larger segment (too few segments)
+  double part_split_labels = -1;   // ... share missed split over segments (too many)
   double seconds = 0;              // segment_mesh alone: CPU seconds of the one thread it ran on
   double wall_seconds = 0;         // the same in wall time (inflated when the machine is busy)
   double analysis_seconds = 0;     // loading, normalization, sampling and SDF, one core (wall)
@@ -44,7 +46,9 @@ struct SegmentationEvalResult {
   double rand_index_error = 0;         // mean over models with human segmentations
   double rand_index_error_labels = 0;  // mean over models with a labels file
   double part_iou_labels = 0;          // mean over models with label pieces of >= 1% of the area
-  double part_recall_labels = 0;       // (eval/part_overlap.h): best IoU, share matched at 0.5
+  double part_recall_labels = 0;       // (eval/part_overlap.h): best IoU, share matched at 0.5,
+  double part_merged_labels = 0;       //   shares missed inside a larger segment
+  double part_split_labels = 0;        //   and split over several
   double segments_per_model = 0;       // our mean segment count
   double human_segments_per_model = 0; // mean segment count of the human segmentations
   double seconds_per_model = 0;        // segment_mesh alone, one core (thread CPU time), mean
@@ -54,7 +58,7 @@ struct SegmentationEvalResult {
   int count = 0;                       // models measured
   int failed = 0;                      // models that could not be read or segmented
   nlohmann::json per_class;            // {"Class": {"rand_index_error", "rand_index_error_labels", "part_iou_labels",
-                                       //  "part_recall_labels", "segments", "count"}}
+                                       //  "part_recall_labels", "part_merged_labels", "part_split_labels", "segments", "count"}}
   std::vector<SegmentationModelScore> models;
   std::vector<std::string> errors;     // "path: message" of each failed model
 };

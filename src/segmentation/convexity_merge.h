@@ -26,8 +26,10 @@ struct ConvexityMergeOptions {
   // Merge while the best pair's cost is below this. Was 3.5; 3.0 measured better on the 304
   // LPSB models (Rand index error: 0.1305 at 3.5; about 0.126 at 3.5 with min_clusters = 2;
   // 0.1236 at 3.0 with it and the symmetric face vote; pliers and bearings gain, busts and
-  // cups lose a little; 0.1288 at 2.5).
-  float threshold = 3.0f;
+  // cups lose a little; 0.1288 at 2.5). Back to 3.5 with the finer branch split of
+  // SegmentationOptions::branch_persistence (0.06), which it rejoins where spurious: better
+  // part overlap with the labels and part completion (figures there).
+  float threshold = 3.5f;
   float visibility_weight = 6.1f;    // cost per unit of chord-visibility loss (0..1); needs a scene
   float global_visibility_weight = 3.0f;  // the same over whole clusters (not only the junction)
   float junction_weight = 410.0f;    // cost per unit of junction concavity (unit-cube lengths)

@@ -39,6 +39,36 @@ TEST(PartOverlap, MergedSmallPartsAreNotMatched) {
   EXPECT_NEAR(r.recall, 1.0 / 3, 1e-12);
 }
 
+TEST(PartOverlap, MissedPartsAreToldMergedOrSplit) {
+  // Ten faces: part 0 (one face) lies inside segment 0 with parts 1's four faces (too few
+  // segments); part 2 (five faces) is cut over three segments (too many).
+  const std::vector<float> area(10, 1.0f);
+  const std::vector<int> parts = {0, 1, 1, 1, 1, 2, 2, 2, 2, 2};
+  const std::vector<int> segs = {0, 0, 0, 0, 0, 1, 1, 2, 2, 3};
+  PartOverlapResult r = part_overlap(segs, parts, area);
+  ASSERT_EQ(r.parts, 3);
+  EXPECT_NEAR(r.recall, 1.0 / 3, 1e-12);  // part 1: IoU 4/5
+  EXPECT_NEAR(r.merged, 1.0 / 3, 1e-12);  // part 0: IoU 1/5, all of it in segment 0
+  EXPECT_NEAR(r.split, 1.0 / 3, 1e-12);   // part 2: at most 2 of its 5 faces in one segment
+  EXPECT_LE(r.recall + r.merged + r.split, 1.0 + 1e-12);
+  // A part half in one segment that is too large for it is neither: it straddles a boundary.
+  const std::vector<int> parts2 = {0, 0, 1, 1, 1, 1, 1, 1, 1, 1};
+  const std::vector<int> segs2 = {0, 1, 1, 1, 1, 1, 1, 1, 1, 1};
+  r = part_overlap(segs2, parts2, area);
+  ASSERT_EQ(r.parts, 2);
+  EXPECT_DOUBLE_EQ(r.recall, 1.0);  // part 0: IoU 1/2 with segment 0; part 1: 8/9 with segment 1
+  PartOverlapOptions strict;
+  strict.match_iou = 0.6;
+  r = part_overlap(segs2, parts2, area, strict);
+  EXPECT_NEAR(r.recall, 0.5, 1e-12);
+  EXPECT_EQ(r.merged, 0.0);
+  EXPECT_EQ(r.split, 0.0);  // exactly split_coverage in one segment: not split either
+  // The same identical partition as above has nothing missed.
+  r = part_overlap(parts, parts, area);
+  EXPECT_EQ(r.merged, 0.0);
+  EXPECT_EQ(r.split, 0.0);
+}
+
 TEST(PartOverlap, AreasWeighAndTinyPartsAreSkipped) {
   const std::vector<int> parts = {0, 0, 1, 1};
   const std::vector<int> segs = {0, 1, 1, 1};  // face 1 (part 0) went to part 1's segment

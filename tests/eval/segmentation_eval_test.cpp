@@ -24,15 +24,19 @@ TEST(SegmentationEval, SmallRealDataBelowCeiling) {
   std::printf("segmentation on 3 per class: %s\n", to_json(r).dump().c_str());
   EXPECT_EQ(r.count, 57);
   EXPECT_EQ(r.failed, 0);
-  // Measured 0.114 and 0.086 (3 per class); 0.118-0.120 and 0.092-0.093 before the face
-  // transfer's boundary term went from 1 to 40.
+  // Measured 0.112 and 0.083 (3 per class; 0.114 and 0.086 before the branch split at 0.06 with
+  // the merge at 3.5); 0.118-0.120 and 0.092-0.093 before the face transfer's boundary term went
+  // from 1 to 40.
   EXPECT_LE(r.rand_index_error, 0.125);
   EXPECT_LE(r.rand_index_error_labels, 0.10);
-  // Part level (eval/part_overlap.h), measured 0.739 mean best IoU and 0.805 of the label pieces
-  // matched at IoU 0.5 (3 per class).
+  // Part level (eval/part_overlap.h), measured 0.740 mean best IoU and 0.793 of the label pieces
+  // matched at IoU 0.5, 0.098 missed inside a larger segment and 0.062 split (3 per class).
   EXPECT_GE(r.part_iou_labels, 0.69);
   EXPECT_GE(r.part_recall_labels, 0.75);
   EXPECT_LE(r.part_recall_labels, 1.0);
+  EXPECT_GE(r.part_merged_labels, 0.0);
+  EXPECT_GE(r.part_split_labels, 0.0);
+  EXPECT_LE(r.part_recall_labels + r.part_merged_labels + r.part_split_labels, 1.0 + 1e-9);
   EXPECT_GT(r.rand_index_error, 0.0);
   EXPECT_EQ(r.per_class.size(), 19u);
   for (const auto& [cls, v] : r.per_class.items()) {
