@@ -51,6 +51,14 @@ double since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// The part-overlap fields of a model, a class or the whole set, under their JSON names.
+void put_part_overlap(nlohmann::json& j, double iou, double recall, double merged, double split) {
+  j["part_iou_labels"] = iou;
+  j["part_recall_labels"] = recall;
+  j["part_merged_labels"] = merged;
+  j["part_split_labels"] = split;
+}
+
 }  // namespace
 
 std::vector<std::vector<int>> read_human_segmentations(const fs::path& mesh, int faces) {
@@ -216,25 +224,21 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
   r.part_merged_labels = all.n_part ? all.pmerged / all.n_part : 0.0;
   r.part_split_labels = all.n_part ? all.psplit / all.n_part : 0.0;
   r.per_class = nlohmann::json::object();
-  for (const auto& [cls, a] : per_class)
-    r.per_class[cls] = {{"rand_index_error", a.n_ri ? a.ri / a.n_ri : 0.0},
-                        {"rand_index_error_labels", a.n_ril ? a.ril / a.n_ril : 0.0},
-                        {"part_iou_labels", a.n_part ? a.piou / a.n_part : 0.0},
-                        {"part_recall_labels", a.n_part ? a.prec / a.n_part : 0.0},
-                        {"part_merged_labels", a.n_part ? a.pmerged / a.n_part : 0.0},
-                        {"part_split_labels", a.n_part ? a.psplit / a.n_part : 0.0},
-                        {"segments", a.n ? a.segs / a.n : 0.0},
-                        {"count", a.n}};
+  for (const auto& [cls, a] : per_class) {
+    nlohmann::json& c = r.per_class[cls];
+    c = {{"rand_index_error", a.n_ri ? a.ri / a.n_ri : 0.0},
+         {"rand_index_error_labels", a.n_ril ? a.ril / a.n_ril : 0.0},
+         {"segments", a.n ? a.segs / a.n : 0.0},
+         {"count", a.n}};
+    const double n = a.n_part ? a.n_part : 1.0;  // sums are 0 when no model had parts
+    put_part_overlap(c, a.piou / n, a.prec / n, a.pmerged / n, a.psplit / n);
+  }
   return r;
 }
 
 nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
   nlohmann::json j = {{"rand_index_error", r.rand_index_error},
                       {"rand_index_error_labels", r.rand_index_error_labels},
-                      {"part_iou_labels", r.part_iou_labels},
-                      {"part_recall_labels", r.part_recall_labels},
-                      {"part_merged_labels", r.part_merged_labels},
-                      {"part_split_labels", r.part_split_labels},
                       {"segments_per_model", r.segments_per_model},
                       {"human_segments_per_model", r.human_segments_per_model},
                       {"seconds_per_model", r.seconds_per_model},
@@ -244,10 +248,11 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                       {"count", r.count},
                       {"failed", r.failed},
                       {"per_class", r.per_class}};
+  put_part_overlap(j, r.part_iou_labels, r.part_recall_labels, r.part_merged_labels, r.part_split_labels);
   if (!r.errors.empty()) j["errors"] = r.errors;
   if (per_model) {
     nlohmann::json m = nlohmann::json::array();
-    for (const auto& s : r.models)
+    for (const auto& s : r.models) {
       m.push_back({{"path", s.path},
                    {"class", s.class_name},
                    {"faces", s.faces},
@@ -255,11 +260,9 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                    {"human_segments", s.human_segments},
                    {"rand_index_error", s.rand_index_error},
                    {"rand_index_error_labels", s.rand_index_error_labels},
-                   {"part_iou_labels", s.part_iou_labels},
-                   {"part_recall_labels", s.part_recall_labels},
-                   {"part_merged_labels", s.part_merged_labels},
-                   {"part_split_labels", s.part_split_labels},
                    {"seconds", s.seconds}});
+      put_part_overlap(m.back(), s.part_iou_labels, s.part_recall_labels, s.part_merged_labels, s.part_split_labels);
+    }
     j["models"] = m;
   }
   return j;
