@@ -306,8 +306,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
                         {"purity", j.purity}});
       }
       // Every examined model: its eligible segments in their order (most novel first), each with
-      // its majority label, score, order key (SegmentScore::order) and mean relative to the
-      // model's best-matched segment.
+      // its majority label, score, order key (SegmentScore::order), mean relative to the
+      // model's best-matched segment and local removal gain (0: not tested).
       nlohmann::json examined = nlohmann::json::array();
       for (const SuggestModelReport& mr : r.models) {
         const Model& p = lib_models[static_cast<std::size_t>(mr.model_index)];
@@ -315,7 +315,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
         nlohmann::json segs = nlohmann::json::array();
         for (const SegmentScore& sc : mr.segment_scores)
           segs.push_back({{"segment", sc.segment}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
-                          {"score", sc.score}, {"order", sc.order}, {"relative", sc.relative},
+                          {"score", sc.score}, {"order", sc.order}, {"relative", sc.relative}, {"local_gain", sc.local_gain},
                           {"share", library.model(mr.model_index).segment_share[static_cast<std::size_t>(sc.segment)]}});
         examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls}, {"suggestions", mr.suggestions}, {"repeats", mr.repeats}, {"unclear", mr.unclear}, {"segments", segs}});
       }

@@ -332,6 +332,22 @@ SuggestResult suggest(const SuggestQuery& query, const SuggestionLibrary& librar
         if (mean < 0 || m.segment_share[static_cast<std::size_t>(s)] > o.max_segment_share) continue;
         w.scored.push_back({s, mean * std::exp(-o.removal_weight * gain[static_cast<std::size_t>(s)]), mean / w.top, 0});
       }
+      // The local removal cue on the lowest-scored candidates (SuggestOptions::local_removal).
+      const LocalRemovalOptions& lr = o.local_removal;
+      if (lr.weight > 0 && lr.candidates > 0) {
+        std::vector<SegmentScore*> tested;
+        for (SegmentScore& c : w.scored)
+          if (c.relative < o.relative_threshold) tested.push_back(&c);
+        std::sort(tested.begin(), tested.end(), [](const SegmentScore* a, const SegmentScore* b) { return a->score < b->score; });
+        tested.resize(std::min(tested.size(), static_cast<std::size_t>(lr.candidates)));
+        std::vector<int> segs;
+        for (const SegmentScore* c : tested) segs.push_back(c->segment);
+        const std::vector<float> g = local_removal_gains(m.samples, m.sample_segment, segs, correspondence, o.local, lr);
+        for (std::size_t k = 0; k < tested.size(); ++k) {
+          tested[k]->local_gain = g[k];
+          tested[k]->score *= std::exp(-lr.weight * g[k]);
+        }
+      }
       float highest = 0;
       for (const SegmentScore& c : w.scored) highest = std::max(highest, c.score);
       for (SegmentScore& c : w.scored) c.order = std::max(0.0f, std::log(highest + kTiny) - std::log(c.score + kTiny));

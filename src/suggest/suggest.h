@@ -14,6 +14,7 @@
 #include "library/analyze.h"
 #include "search/correspondence.h"
 #include "suggest/consensus.h"
+#include "suggest/local_removal.h"
 #include "suggest/query_scale.h"
 #include "suggest/suggestion_library.h"
 
@@ -73,7 +74,10 @@ struct SuggestOptions {
   // geodesic distribution times SDF-distance histogram instead of the spin image 0.63 / 0.79 /
   // 0.758 (59.9%); the SDF-distance histograms compared by containment (the query's
   // neighbourhood inside the model's, masses from neighbour counts), meant for parts next to
-  // the cut, all 1056 tests 0.721 / 0.856 / 0.775 against 0.719 / 0.854 / 0.776.
+  // the cut, all 1056 tests 0.721 / 0.856 / 0.775 against 0.719 / 0.854 / 0.776. Look-alike
+  // segments (segment shapes >= 0.9 alike, shares within a factor 2, e.g. a pair of wings) made
+  // one owner for the claim and the coverage: 300 tests 0.693 / 0.860 / 0.768 against 0.703 /
+  // 0.860 / 0.768.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
@@ -97,7 +101,24 @@ struct SuggestOptions {
   // suggestions from itself (removing any of its parts lowers the similarity, and the spread of
   // the factors pushed some segments below the threshold).
   float removal_weight = 30.0f;
-  int removal_stride = 6;           // removal D3s use every removal_stride-th sample (500 of 3000; < 1: off)
+  // Removal D3s use every removal_stride-th sample (500 of 3000; < 1: off). Stride 3, all 1056
+  // LPSB tests: 0.713 / 0.858 / 0.777 against 0.7235 / 0.8655 / 0.7793.
+  int removal_stride = 6;
+  // The local removal cue (suggest/local_removal.h): the `candidates` lowest-scored segments
+  // below the relative threshold also take exp(-weight * gain) into the score that orders them,
+  // gain being how much better the model's other samples match the query with local signatures
+  // made without the segment. Measured on LPSB part completion (304 models), hit@4 / hit@12 /
+  // novelty@12: all 1056 tests off 0.7235 / 0.8655 / 0.7793, on (weight 50, 4 candidates,
+  // stride 6) 0.7235 / 0.8646 / 0.7839, both halves of the tests gaining novelty (even / odd
+  // 0.779 -> 0.783, 0.780 -> 0.785), median query 0.46 -> 0.73 s (2 cores). 300 tests: off
+  // 0.703 / 0.860 / 0.768; stride 3 0.713 / 0.863 / 0.776 at 1.06 s. First tried on 100 tests
+  // with the weight added offline to the order (same-class models whose first candidate is the
+  // cut part): 62.7% off, 64.0% with 50, 63.0% with 100, 60.8% with 200; the whole sample set
+  // (stride 1) no better than stride 3. Also tried, a spatial test: the share of a segment's
+  // samples in empty query space once the model is aligned to the query (Umeyama on the best
+  // correspondences, then trimmed ICP): it tells the cut part from the others no better than
+  // the scores do (AUC 0.65) and, added, lowers that share (62.7% -> 61.7%).
+  LocalRemovalOptions local_removal;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
   int max_per_model = 4;            // at most this many suggestions from one model
@@ -174,11 +195,12 @@ struct SuggestOptions {
 // How one segment of a retrieved model scored against the query.
 struct SegmentScore {
   int segment = 0;
-  float score = 0;     // its mean correspondence times the removal factor (low: novel)
+  float score = 0;     // its mean correspondence times the removal factors (low: novel)
   float relative = 0;  // its mean over the model's best-matched segment's mean: below relative_threshold suggests it
   // What orders the model's suggestions (high first): log(the model's highest score / score),
   // blended with its counterparts' in the other models when the consensus takes the model in.
   float order = 0;
+  float local_gain = 0;  // its local removal gain (SuggestOptions::local_removal; 0: not tested)
 };
 
 // One suggestion: a segment of a library model.
