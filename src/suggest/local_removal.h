@@ -17,11 +17,10 @@ namespace inspire {
 
 struct LocalRemovalOptions {
   // The order of a model's candidates takes exp(-weight * gain) into their scores (as the D3
-  // removal cue; 0: off). Measured on LPSB part completion (304 models, 300 tests): see
-  // SuggestOptions::local_removal.
+  // removal cue; 0: off). Measured on LPSB part completion: see SuggestOptions::local_removal.
   float weight = 50.0f;
   int candidates = 4;  // the lowest-scored segments below the relative threshold that get the test
-  int stride = 6;      // signatures of every stride-th model sample (500 of 3000; >= 1)
+  int stride = 8;      // signatures of every stride-th model sample (375 of 3000; >= 1)
 };
 
 // Removal gains of `segments` of one model against one query. samples: the model's N samples
@@ -32,8 +31,10 @@ struct LocalRemovalOptions {
 // correspondence score of the subsample outside segments[k] with its own signatures minus the
 // same samples' mean with the whole subsample's (positive: the query looks like the model
 // without that segment). 0 for a segment that leaves fewer than 16 samples or has none in the
-// subsample. Runs on the calling thread. About 25 ms for 4 segments of a 3000-sample model
-// (stride 6, one core).
+// subsample. Runs on the calling thread; `query` is only read (safe from several threads at
+// once). Cost: 1 + segments.size() signature sets of 3000 / stride samples (O(n^2) each) and as
+// many matches: with 4 segments at stride 8 it took LPSB's median query from 0.46 to 0.66 s on
+// 2 cores (0.73 s at stride 6), about 20 ms of one core per examined model.
 std::vector<float> local_removal_gains(const SampleSet& samples, const std::vector<int>& sample_segment,
                                        const std::vector<int>& segments, const CorrespondenceIndex& query,
                                        const LocalSignatureOptions& local, const LocalRemovalOptions& options = {});

@@ -108,9 +108,11 @@ struct SuggestOptions {
   // below the relative threshold also take exp(-weight * gain) into the score that orders them,
   // gain being how much better the model's other samples match the query with local signatures
   // made without the segment. Measured on LPSB part completion (304 models), hit@4 / hit@12 /
-  // novelty@12: all 1056 tests off 0.7235 / 0.8655 / 0.7793, on (weight 50, 4 candidates,
-  // stride 6) 0.7235 / 0.8646 / 0.7839, both halves of the tests gaining novelty (even / odd
-  // 0.779 -> 0.783, 0.780 -> 0.785), median query 0.46 -> 0.73 s (2 cores). 300 tests: off
+  // novelty@12: all 1056 tests off 0.7235 / 0.8655 / 0.7793, on (weight 50, 4 candidates)
+  // at stride 8 0.7235 / 0.8646 / 0.7853, stride 6 0.7235 / 0.8646 / 0.7839 (both halves of
+  // the tests gaining novelty: even / odd 0.779 -> 0.783, 0.780 -> 0.785), weight 100 at stride
+  // 6 0.725 / 0.859 / 0.782; median query 0.46 s off, 0.66 s at stride 8, 0.73 s at stride 6 (2
+  // cores). 300 tests: off
   // 0.703 / 0.860 / 0.768; stride 3 0.713 / 0.863 / 0.776 at 1.06 s. First tried on 100 tests
   // with the weight added offline to the order (same-class models whose first candidate is the
   // cut part): 62.7% off, 64.0% with 50, 63.0% with 100, 60.8% with 200; the whole sample set

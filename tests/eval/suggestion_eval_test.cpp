@@ -48,7 +48,8 @@ TEST(SuggestionEval, PartCompletionFloorOnAnLpsbSubset) {
   // model's box), hit@12 0.667 (16 of 24), hit@4 0.583, novelty@12 0.826; then with the query
   // scale on (SuggestOptions::query_scale) 16 of 24, 14 of 24, 0.823; with the branch split at
   // 0.06 and the merge at 3.5 (segment_mesh.h) 17 of 24, 14 of 24, 0.830; with the local
-  // removal cue (SuggestOptions::local_removal) 18 of 24, 15 of 24, 0.854. The floors are well
+  // removal cue (SuggestOptions::local_removal) at stride 8 16 of 24, 13 of 24, 0.833 (at
+  // stride 6 18 of 24, 15 of 24, 0.854). The floors are well
   // below that.
   EXPECT_GE(r.hit_at_12, 0.5) << to_json(r).dump();    // 12 of 24
   EXPECT_GE(r.hit_at_4, 0.375) << to_json(r).dump();   // 9 of 24
