@@ -27,11 +27,9 @@ std::vector<float> local_removal_gains(const SampleSet& samples, const std::vect
   // with a hole is an open surface, where orienting again would be less reliable).
   LocalSignatureOptions lo = local;
   lo.threads = 1;
-  LocalSignatureResult base = compute_local_signatures(sample_subset(samples, base_idx), lo);
+  const LocalSignatureResult base = compute_local_signatures(sample_subset(samples, base_idx), lo);
   const CorrespondenceResult base_match = query.match(base.signatures);
   lo.orientation = NormalOrientation::kAsGiven;
-  std::vector<std::int8_t> sign(static_cast<std::size_t>(samples.size()), 1);
-  for (std::size_t k = 0; k < base_idx.size(); ++k) sign[static_cast<std::size_t>(base_idx[k])] = base.normal_sign[k];
   for (std::size_t c = 0; c < segments.size(); ++c) {
     std::vector<int> idx, pos;  // subsample outside the segment, and their rows in the base
     for (std::size_t k = 0; k < base_idx.size(); ++k)
@@ -42,7 +40,7 @@ std::vector<float> local_removal_gains(const SampleSet& samples, const std::vect
     if (idx.size() < kMinSamples || idx.size() == base_idx.size()) continue;
     SampleSet rest = sample_subset(samples, idx);
     for (std::size_t k = 0; k < idx.size(); ++k)
-      if (sign[static_cast<std::size_t>(idx[k])] < 0) rest.N.row(static_cast<Eigen::Index>(k)) *= -1.0f;
+      if (base.normal_sign[static_cast<std::size_t>(pos[k])] < 0) rest.N.row(static_cast<Eigen::Index>(k)) *= -1.0f;
     const CorrespondenceResult without = query.match(compute_local_signatures(rest, lo).signatures);
     double a = 0, b = 0;
     for (std::size_t k = 0; k < idx.size(); ++k) {
