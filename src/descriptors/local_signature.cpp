@@ -409,9 +409,12 @@ struct PassOutput {
   std::vector<std::vector<std::pair<int, std::int8_t>>> nbrs;
 };
 
+// sources: the samples that get histograms (row r of out.sig for sample (*sources)[r]; every
+// sample mapped into each); null: all, row i for sample i. Orientation needs all (null).
 void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_images, bool want_orientation,
-               const OrientationParams& op, PassOutput& out) {
+               const OrientationParams& op, PassOutput& out, const std::vector<int>* sources = nullptr) {
   const int n = s.size();
+  const int rows = sources ? static_cast<int>(sources->size()) : n;
   const int sb = o.spin_bins, hs = o.sdf_bins, hd = o.dist_bins;
   if (want_orientation) {
     out.votes.assign(static_cast<size_t>(n), Vote{});
@@ -446,13 +449,14 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
   // bits of their masks (a branch per sample mispredicted). Integer counts commute and the
   // lists keep the sample order, so the result is the same as one pass in sample order.
   constexpr int kChunk = 512;
-  parallel_blocks(n, o.threads, 64, [&](int begin, int end) {
+  parallel_blocks(rows, o.threads, 64, [&](int begin, int end) {
     std::vector<std::int32_t> is(kChunk), is2(kChunk), ih(kChunk), plane_list(static_cast<size_t>(n) + 1), flag_list(static_cast<size_t>(n) + 1);
     std::vector<std::uint8_t> inside(kChunk / 8), flag(kChunk / 8);
     std::vector<std::uint32_t> spin_fine(static_cast<size_t>(base.sfc) * base.sfr), hist_fine(static_cast<size_t>(base.hfc) * base.hfr);
     std::vector<std::uint32_t> tmp;
     std::vector<float> front, back, spin_img(static_cast<size_t>(sb) * sb), hist_img(static_cast<size_t>(hs) * hd);
-    for (int i = begin; i < end; ++i) {
+    for (int row = begin; row < end; ++row) {
+      const int i = sources ? (*sources)[static_cast<size_t>(row)] : row;
       Vec3 nv = s.N.row(i).transpose();
       const float nl = nv.norm();
       nv = nl > 0.5f ? Vec3(nv / nl) : Vec3::UnitZ();  // degenerate normal: any fixed axis
@@ -489,7 +493,7 @@ void pair_pass(const SampleSet& s, const LocalSignatureOptions& o, bool want_ima
         for (int k = 0; k < n_plane; ++k) ++sf[plane_list[static_cast<size_t>(k)]];
         fold_tent(sf, sb, sb, spin_img.data(), tmp);
         fold_tent(hf, hs, hd, hist_img.data(), tmp);
-        out.sig->set(i, spin_img.data(), hist_img.data());  // both hold the sample itself: never empty
+        out.sig->set(row, spin_img.data(), hist_img.data());  // both hold the sample itself: never empty
       }
       if (!want_orientation) continue;
       front.clear();
@@ -951,6 +955,37 @@ std::vector<std::int8_t> orient_normals(const SampleSet& samples, int threads) {
   PassOutput out;
   pair_pass(samples, o, false, true, op, out);
   return reconcile(out.votes, out.nbrs);
+}
+
+LocalSignatureResult compute_local_signatures_of(const SampleSet& samples, const std::vector<int>& sources,
+                                                 const LocalSignatureOptions& options) {
+  check_options(options);
+  check_samples(samples, true);
+  const int n = samples.size();
+  for (int i : sources)
+    if (i < 0 || i >= n)
+      throw InputError("local signatures: source sample " + std::to_string(i) + " is not one of the " + std::to_string(n) + " samples");
+  LocalSignatures::Layout L{options.spin_bins, options.sdf_bins, options.dist_bins, options.spin_extent,
+                            options.radius, options.sdf_max, options.attenuation};
+  LocalSignatureResult res;
+  res.signatures = LocalSignatures(L, static_cast<int>(sources.size()));
+  res.normal_sign.assign(sources.size(), 1);
+  if (sources.empty()) return res;
+  const OrientationParams op = orientation_params(samples);
+  PassOutput out;
+  out.sig = &res.signatures;
+  if (options.orientation == NormalOrientation::kAuto) {
+    // Oriented over all samples (a first pair pass without images), then each source's spin
+    // image mirrored where its sign is -1: the same rows as compute_local_signatures'.
+    PassOutput votes;
+    pair_pass(samples, options, false, true, op, votes);
+    const std::vector<std::int8_t> sign = reconcile(votes.votes, votes.nbrs);
+    for (size_t r = 0; r < sources.size(); ++r) res.normal_sign[r] = sign[static_cast<size_t>(sources[r])];
+  }
+  pair_pass(samples, options, true, false, op, out, &sources);
+  for (size_t r = 0; r < sources.size(); ++r)
+    if (res.normal_sign[r] < 0) res.signatures.flip_spin(static_cast<int>(r));
+  return res;
 }
 
 LocalSignatureResult compute_local_signatures(const SampleSet& samples, const LocalSignatureOptions& options) {

@@ -158,6 +158,14 @@ struct LocalSignatureResult {
 // bad. N == 0 gives empty signatures.
 LocalSignatureResult compute_local_signatures(const SampleSet& samples, const LocalSignatureOptions& options = {});
 
+// Local signatures of the samples listed in `sources` only (row r for sample sources[r], which
+// may repeat), each made from all of `samples` as compute_local_signatures makes it: the same
+// rows as that function's for those samples (with kAuto the normals are oriented over all
+// samples; normal_sign then has one entry per source). O(N * sources.size()), plus O(N^2) for
+// kAuto. Throws InputError as compute_local_signatures does, and for a source out of range.
+LocalSignatureResult compute_local_signatures_of(const SampleSet& samples, const std::vector<int>& sources,
+                                                 const LocalSignatureOptions& options = {});
+
 // Outward orientation of sample normals from the samples alone (no mesh, no face order):
 // for each sample, the samples inside a thin cylinder around its normal line are grouped
 // into surface crossings on each side; on a closed surface the inward side crosses an odd

@@ -119,7 +119,15 @@ struct SuggestOptions {
   // (stride 1) no better than stride 3. Also tried, a spatial test: the share of a segment's
   // samples in empty query space once the model is aligned to the query (Umeyama on the best
   // correspondences, then trimmed ICP): it tells the cut part from the others no better than
-  // the scores do (AUC 0.65) and, added, lowers that share (62.7% -> 61.7%).
+  // the scores do (AUC 0.65) and, added, lowers that share (62.7% -> 61.7%). Its probes
+  // (LocalRemovalOptions::probe_stride) halve its cost at the same pages within noise. Also
+  // tried with the cue: 8 candidates instead of 4 (300 tests 0.710 / 0.850 / 0.777 against
+  // 0.710 / 0.860 / 0.778); the parts of the correspondence at the best match (the spin image's
+  // and the SDF-distance histogram's means per segment) added to the order: no better (first
+  // candidates the cut part 66.4% -> at best 66.6%); a model whose first candidate's local gain
+  // is below 0.0025 giving nothing (page entries of same-class models with a lower gain are
+  // novel half the time, with a higher one 3 times in 4): 0.590 / 0.687 / 0.803, the right
+  // parts of many same-class models lost with the wrong ones.
   LocalRemovalOptions local_removal;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)

@@ -357,6 +357,41 @@ TEST(LocalSignature, ParallelEqualsSerial) {
     ASSERT_TRUE(std::equal(a.signatures.row(i), a.signatures.row(i) + a.signatures.stride(), b.signatures.row(i)));
 }
 
+// Signatures of a few listed samples are those samples' rows of the whole set's, as given and
+// oriented (from a soup with flipped faces), in the listed order; a source out of range throws.
+TEST(LocalSignature, SignaturesOfListedSamplesAreTheirRowsOfTheWholeSet) {
+  const SampleSet s = flip_some(samples_of(two_parts(), 500), 3);
+  const std::vector<int> sources = {499, 0, 17, 17, 250};
+  for (const NormalOrientation orientation : {NormalOrientation::kAsGiven, NormalOrientation::kAuto}) {
+    LocalSignatureOptions o;
+    o.threads = orientation == NormalOrientation::kAuto ? 2 : 1;
+    o.orientation = orientation;
+    const LocalSignatureResult all = compute_local_signatures(s, o);
+    const LocalSignatureResult some = compute_local_signatures_of(s, sources, o);
+    ASSERT_EQ(some.signatures.size(), static_cast<int>(sources.size()));
+    ASSERT_EQ(some.normal_sign.size(), sources.size());
+    int flipped = 0;
+    for (std::size_t r = 0; r < sources.size(); ++r) {
+      const int i = sources[r];
+      EXPECT_EQ(some.normal_sign[r], all.normal_sign[static_cast<std::size_t>(i)]);
+      flipped += some.normal_sign[r] < 0;
+      // Equal up to the count rounding of a mirrored in-plane sample (the mirror of
+      // compute_local_signatures' flip against the image made with the flipped normal).
+      EXPECT_GT(correspondence(some.signatures, static_cast<int>(r), all.signatures, i), 0.9995f) << "source " << r;
+    }
+    if (orientation == NormalOrientation::kAuto) {
+      EXPECT_GT(flipped, 0);  // the flipped faces were found
+    } else {
+      for (std::size_t r = 0; r < sources.size(); ++r)  // the very rows
+        EXPECT_TRUE(std::equal(some.signatures.row(static_cast<int>(r)), some.signatures.row(static_cast<int>(r)) + some.signatures.stride(),
+                               all.signatures.row(sources[r])));
+    }
+  }
+  EXPECT_EQ(compute_local_signatures_of(s, {}).signatures.size(), 0);
+  EXPECT_THROW(compute_local_signatures_of(s, {0, 500}), InputError);
+  EXPECT_THROW(compute_local_signatures_of(s, {-1}), InputError);
+}
+
 // A plain float reference of the pair pass (kAsGiven normals): each other sample counted at the
 // centre of its half-resolution cell (two half counts on each side of the centre line when it
 // lies in the tangent plane), folded with tent weights (1/4, 3/4, 3/4, 1/4) per axis, mass past

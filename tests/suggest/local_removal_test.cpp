@@ -61,6 +61,7 @@ TEST(LocalRemoval, GainIsLargestForTheSegmentTheQueryLacks) {
   const CorrespondenceIndex query(compute_local_signatures(f.query, lo).signatures);
   LocalRemovalOptions o;
   o.stride = 1;  // the model's samples without the segment are the query's samples
+  o.probe_stride = 1;
   std::vector<int> segments;
   for (int s = 0; s < f.num_segments; ++s) segments.push_back(s);
   const std::vector<float> gain = local_removal_gains(f.a.samples, f.a.segments.sample_segment, segments, query, lo, o);
@@ -72,13 +73,24 @@ TEST(LocalRemoval, GainIsLargestForTheSegmentTheQueryLacks) {
     if (segments[k] != f.lacking) {
       EXPECT_LT(gain[k], lacking) << "segment " << segments[k];
     }
-  // At the default stride (a subsample on the model side only) the lacking segment still wins.
+  // On a subsample (the model side only), with every context sample a probe or fewer of them
+  // (the default), the lacking segment still wins.
   o.stride = 4;
-  const std::vector<float> sub = local_removal_gains(f.a.samples, f.a.segments.sample_segment, segments, query, lo, o);
-  for (std::size_t k = 0; k < segments.size(); ++k)
-    if (segments[k] != f.lacking) {
-      EXPECT_LT(sub[k], sub[static_cast<std::size_t>(f.lacking)]) << "segment " << segments[k];
-    }
+  for (const int probe_stride : {1, 2, 3}) {
+    o.probe_stride = probe_stride;
+    const std::vector<float> sub = local_removal_gains(f.a.samples, f.a.segments.sample_segment, segments, query, lo, o);
+    EXPECT_GT(sub[static_cast<std::size_t>(f.lacking)], 0.0f) << "probe stride " << probe_stride;
+    for (std::size_t k = 0; k < segments.size(); ++k)
+      if (segments[k] != f.lacking) {
+        EXPECT_LT(sub[k], sub[static_cast<std::size_t>(f.lacking)]) << "segment " << segments[k] << ", probe stride " << probe_stride;
+      }
+  }
+  // More probes than samples: only the first sample probes; no probe outside a segment: no gain.
+  o.probe_stride = 1 << 20;
+  const int first = f.a.segments.sample_segment.front();
+  ASSERT_GE(first, 0);
+  const std::vector<float> one = local_removal_gains(f.a.samples, f.a.segments.sample_segment, segments, query, lo, o);
+  EXPECT_EQ(one[static_cast<std::size_t>(first)], 0.0f);
 }
 
 TEST(LocalRemoval, NothingToTestGivesZeroGains) {
