@@ -127,7 +127,9 @@ struct SuggestOptions {
   // candidates the cut part 66.4% -> at best 66.6%); a model whose first candidate's local gain
   // is below 0.0025 giving nothing (page entries of same-class models with a lower gain are
   // novel half the time, with a higher one 3 times in 4): 0.590 / 0.687 / 0.803, the right
-  // parts of many same-class models lost with the wrong ones.
+  // parts of many same-class models lost with the wrong ones; the gain relative to the probes'
+  // mean with the segment ((a - b) / b) instead of their difference: weight 10 0.710 / 0.867 /
+  // 0.774, 40 0.717 / 0.860 / 0.778, 70 0.723 / 0.863 / 0.770 against 0.710 / 0.860 / 0.777.
   LocalRemovalOptions local_removal;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
