@@ -138,6 +138,10 @@ void check_options(const LocalSignatureOptions& o) {
   if (o.threads < 0) bad("threads must be >= 0");
 }
 
+LocalSignatures::Layout layout_of(const LocalSignatureOptions& o) {
+  return {o.spin_bins, o.sdf_bins, o.dist_bins, o.spin_extent, o.radius, o.sdf_max, o.attenuation};
+}
+
 void check_samples(const SampleSet& s, bool need_sdf) {
   const int n = s.size();
   if (s.N.rows() != n) throw InputError("samples: " + std::to_string(n) + " positions but " + std::to_string(s.N.rows()) + " normals");
@@ -965,24 +969,20 @@ LocalSignatureResult compute_local_signatures_of(const SampleSet& samples, const
   for (int i : sources)
     if (i < 0 || i >= n)
       throw InputError("local signatures: source sample " + std::to_string(i) + " is not one of the " + std::to_string(n) + " samples");
-  LocalSignatures::Layout L{options.spin_bins, options.sdf_bins, options.dist_bins, options.spin_extent,
-                            options.radius, options.sdf_max, options.attenuation};
   LocalSignatureResult res;
-  res.signatures = LocalSignatures(L, static_cast<int>(sources.size()));
+  res.signatures = LocalSignatures(layout_of(options), static_cast<int>(sources.size()));
   res.normal_sign.assign(sources.size(), 1);
   if (sources.empty()) return res;
-  const OrientationParams op = orientation_params(samples);
-  PassOutput out;
-  out.sig = &res.signatures;
   if (options.orientation == NormalOrientation::kAuto) {
-    // Oriented over all samples (a first pair pass without images), then each source's spin
-    // image mirrored where its sign is -1: the same rows as compute_local_signatures'.
-    PassOutput votes;
-    pair_pass(samples, options, false, true, op, votes);
-    const std::vector<std::int8_t> sign = reconcile(votes.votes, votes.nbrs);
+    // Oriented over all samples (the votes of compute_local_signatures' pass, without images),
+    // then each source's spin image mirrored where its sign is -1: the same rows as that
+    // function's.
+    const std::vector<std::int8_t> sign = orient_normals(samples, options.threads);
     for (size_t r = 0; r < sources.size(); ++r) res.normal_sign[r] = sign[static_cast<size_t>(sources[r])];
   }
-  pair_pass(samples, options, true, false, op, out, &sources);
+  PassOutput out;
+  out.sig = &res.signatures;
+  pair_pass(samples, options, true, false, OrientationParams{}, out, &sources);  // (no orientation: unused)
   for (size_t r = 0; r < sources.size(); ++r)
     if (res.normal_sign[r] < 0) res.signatures.flip_spin(static_cast<int>(r));
   return res;
@@ -992,10 +992,8 @@ LocalSignatureResult compute_local_signatures(const SampleSet& samples, const Lo
   check_options(options);
   check_samples(samples, true);
   const int n = samples.size();
-  LocalSignatures::Layout L{options.spin_bins, options.sdf_bins, options.dist_bins, options.spin_extent,
-                            options.radius, options.sdf_max, options.attenuation};
   LocalSignatureResult res;
-  res.signatures = LocalSignatures(L, n);
+  res.signatures = LocalSignatures(layout_of(options), n);
   res.normal_sign.assign(static_cast<size_t>(n), 1);
   if (n == 0) return res;
 
