@@ -60,6 +60,10 @@ inspire_area(io DEPS inspire_core assimp::assimp)
 inspire_area(geometry DEPS inspire_core embree)
 inspire_area(sampling DEPS inspire_core)
 inspire_area(descriptors DEPS inspire_geometry inspire_sampling)
+# The local signatures' per-sample folds and checks are loops of run-time length, which -O2's
+# "very cheap" vectorizer model leaves scalar; its dynamic model vectorizes them (integer and
+# non-reassociated float code: the same results). BM_LocalSignaturesSubsample8 2.32 -> 2.11 ms.
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/descriptors/local_signature.cpp PROPERTIES COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 inspire_area(segmentation DEPS inspire_descriptors ${QHULLCPP} ${QHULL_R} ${MAXFLOW})
 inspire_area(search DEPS inspire_descriptors)
 inspire_area(render DEPS inspire_core PkgConfig::OSMESA)

@@ -64,6 +64,16 @@ template <class In, class Out>
 void coarsen(const In* src, int rows, int cols, Out* dst) {
   const int r2 = std::max(1, rows / 2), c2 = std::max(1, cols / 2);
   const int fr = rows / r2, fc = cols / c2;  // 1 or 2
+  if (fr == 2 && fc == 2) {  // the usual level of a square pyramid, without the inner loops
+    for (int r = 0; r < r2; ++r) {
+      const In* a = src + static_cast<std::size_t>(2 * r) * cols;
+      const In* b = a + cols;
+      Out* d = dst + static_cast<std::size_t>(r) * c2;
+      for (int c = 0; c < c2; ++c)
+        d[c] = static_cast<Out>(static_cast<std::uint32_t>(a[2 * c]) + a[2 * c + 1] + b[2 * c] + b[2 * c + 1]);
+    }
+    return;
+  }
   for (int r = 0; r < r2; ++r)
     for (int c = 0; c < c2; ++c) {
       std::uint32_t s = 0;
@@ -385,9 +395,9 @@ void fold_tent(std::uint32_t* fine, int rows, int cols, float* out, std::vector<
   const int fr = 2 * rows;
   tmp.resize(static_cast<size_t>(fr) * cols);  // columns folded, 4 times the weight
   for (int r = 0; r < fr; ++r) {
-    std::uint32_t* e = fine + static_cast<size_t>(r) * 2 * cols;  // fine columns 0, 2, 4, ...
-    const std::uint32_t* od = e + cols;                           // fine columns 1, 3, 5, ...
-    std::uint32_t* t = tmp.data() + static_cast<size_t>(r) * cols;
+    std::uint32_t* __restrict e = fine + static_cast<size_t>(r) * 2 * cols;  // fine columns 0, 2, 4, ...
+    const std::uint32_t* __restrict od = e + cols;                           // fine columns 1, 3, 5, ...
+    std::uint32_t* __restrict t = tmp.data() + static_cast<size_t>(r) * cols;
     if (cols == 1) {
       t[0] = 4 * (e[0] + od[0]);
     } else {
@@ -398,11 +408,11 @@ void fold_tent(std::uint32_t* fine, int rows, int cols, float* out, std::vector<
     std::fill(e, e + 2 * cols, 0u);
   }
   for (int k = 0; k < rows; ++k) {
-    const std::uint32_t* t0 = tmp.data() + static_cast<size_t>(2 * k) * cols;
-    const std::uint32_t* t1 = t0 + cols;
-    const std::uint32_t* up = k > 0 ? t0 - cols : t0;
-    const std::uint32_t* down = k + 1 < rows ? t1 + cols : t1;
-    float* o = out + static_cast<size_t>(k) * cols;
+    const std::uint32_t* __restrict t0 = tmp.data() + static_cast<size_t>(2 * k) * cols;
+    const std::uint32_t* __restrict t1 = t0 + cols;
+    const std::uint32_t* __restrict up = k > 0 ? t0 - cols : t0;
+    const std::uint32_t* __restrict down = k + 1 < rows ? t1 + cols : t1;
+    float* __restrict o = out + static_cast<size_t>(k) * cols;
     for (int c = 0; c < cols; ++c) o[c] = static_cast<float>(3 * (t0[c] + t1[c]) + up[c] + down[c]) * (1.0f / 16.0f);
   }
 }
@@ -803,13 +813,19 @@ void LocalSignatures::flip_spin(int i) {
 void LocalSignatures::set(int i, const float* spin, const float* hist) {
   if (i < 0 || i >= n_) throw InputError("local signatures: sample index " + std::to_string(i) + " out of range");
   const int ns = layout_.spin_bins * layout_.spin_bins, nh = layout_.sdf_bins * layout_.dist_bins;
+  // On the bits, without a branch per bin: a bin is bad when negative (sign set on a non-zero
+  // magnitude; -0 is fine) or not finite (exponent all ones), and the mass is positive when some
+  // magnitude is not zero.
   auto check = [](const float* v, int k, const char* what) {
-    double m = 0;
-    for (int j = 0; j < k; ++j) {
-      if (!(v[j] >= 0) || !std::isfinite(v[j])) throw InputError(std::string("local signatures: negative or non-finite bin in ") + what);
-      m += v[j];
-    }
-    if (!(m > 0)) throw InputError(std::string("local signatures: zero mass in ") + what);
+    std::uint32_t bad = 0, any = 0;
+    auto bin = [&](float x) {
+      const std::uint32_t b = std::bit_cast<std::uint32_t>(x), mag = b & 0x7FFFFFFFu;
+      bad |= ((b >> 31) & static_cast<std::uint32_t>(mag != 0)) | static_cast<std::uint32_t>(mag >= 0x7F800000u);
+      any |= mag;
+    };
+    for (int j = 0; j < k; ++j) bin(v[j]);
+    if (bad) throw InputError(std::string("local signatures: negative or non-finite bin in ") + what);
+    if (!any) throw InputError(std::string("local signatures: zero mass in ") + what);
   };
   check(spin, ns, "spin image");
   check(hist, nh, "SDF-distance histogram");

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -287,9 +288,19 @@ TEST(LocalSignature, BadInputThrows) {
   spin[3] = -1;
   hist[0] = 1;
   EXPECT_THROW(sig.set(0, spin.data(), hist.data()), InputError);  // negative bin
+  spin[3] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(sig.set(0, spin.data(), hist.data()), InputError);  // NaN bin
+  spin[3] = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(sig.set(0, spin.data(), hist.data()), InputError);  // infinite bin
+  spin[3] = -std::numeric_limits<float>::denorm_min();
+  EXPECT_THROW(sig.set(0, spin.data(), hist.data()), InputError);  // the smallest negative bin
   spin[3] = 1;
+  hist[5] = -0.0f;  // negative zero is an empty bin
   EXPECT_THROW(sig.set(50, spin.data(), hist.data()), InputError);  // out of range
   EXPECT_NO_THROW(sig.set(0, spin.data(), hist.data()));
+  EXPECT_EQ(sig.sdf_distance_histogram(0)[5], 0.0f);
+  std::fill(hist.begin(), hist.end(), -0.0f);
+  EXPECT_THROW(sig.set(0, spin.data(), hist.data()), InputError);  // zero mass, all of it negative zeros
 }
 
 TEST(LocalSignature, BlobRoundTripIsCompactAndClose) {
