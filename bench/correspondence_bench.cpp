@@ -6,6 +6,7 @@
 // Then prints the `inspire eval correspondence` figures on a few pairs (recall, error, speed-up).
 // Timings to read: the CPU column (single thread).
 #include <benchmark/benchmark.h>
+#include <tbb/task_arena.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -77,14 +78,21 @@ void BM_DecodeStored(benchmark::State& st) {
 }
 BENCHMARK(BM_DecodeStored)->Unit(benchmark::kMillisecond);
 
+// Argument: the build's threads (1: one core; 2: the two parts and their products at once, as
+// a page on 2 cores builds it). Wall time.
 void BM_IndexBuild(benchmark::State& st) {
   const Fixture& f = fixture();
+  CorrespondenceIndexOptions o;
+  o.build_threads = static_cast<int>(st.range(0));
+  tbb::task_arena arena(o.build_threads);
   for (auto _ : st) {
-    CorrespondenceIndex idx(f.query);
-    benchmark::DoNotOptimize(&idx);
+    arena.execute([&] {
+      CorrespondenceIndex idx(f.query, o);
+      benchmark::DoNotOptimize(&idx);
+    });
   }
 }
-BENCHMARK(BM_IndexBuild)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IndexBuild)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // The same query placed in an existing index's subspaces (the rescaled query of
 // suggest/query_scale.h) instead of fitting them.

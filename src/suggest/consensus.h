@@ -40,7 +40,15 @@ namespace inspire {
 // 0.62 / 0.78 / 0.781; models 16 0.65 / 0.81 / 0.771; stride 6 0.65 / 0.81 / 0.778, at four times the cost). The same blend
 // over perfect counterparts (the ground-truth labels, same-class models only) would take the
 // share of same-class models with the cut part among their segments whose most novel segment
-// it is from 62% to 73% (300 tests): the limit is the model-to-model correspondence.
+// it is from 62% to 73% (300 tests). On whole pages that buys little: replayed on the same
+// pages at the current defaults (300 tests, the blend recomputed from each model's own order
+// and the kept affinities; it reproduces every order of the run), the affinities' counterparts
+// of a same-class segment carry its own label 63% of their share; with perfect counterparts in
+// their place the page gives 0.720 / 0.857 / 0.786 against 0.710 / 0.860 / 0.777 (off: 0.717 /
+// 0.867 / 0.766), weight 0.7 0.707 / 0.843 / 0.793, 0.9 0.693 / 0.833 / 0.794; re-weighting
+// the counterparts (their shares to the power 0.5, 2 or 3) 0.776 at best. The models' errors
+// are the query's (a part next to the cut or like the cut part looks missing in most models
+// at once), so agreement between models cannot undo them.
 struct ConsensusOptions {
   float weight = 0.5f;       // share of a segment's novelty taken from its counterparts (0: off)
   int models = 10;           // the first this many models of the walk take part (< 2: off)

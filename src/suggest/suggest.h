@@ -50,7 +50,11 @@ struct SuggestOptions {
   // / 0.780; 0.45 0.728 / 0.863 / 0.779; each half of the tests alone gains with 0.6. Also
   // rejecting models (with 0.6) for a negative removal gain of their first candidate buys
   // novelty with hits (0.715 / 0.844 / 0.791), as does a small lead of the first candidate over
-  // the second (order gap < 0.1: 0.703 / 0.848 / 0.783).
+  // the second (order gap < 0.1: 0.703 / 0.848 / 0.783). Nor does a logistic model over the
+  // first candidate's features (relative, order, both removal gains, share, gap to the second,
+  // candidates, retrieval similarity and rank) separate the models to reject: trained on half
+  // of 300 tests, the 5% of the other half's page models it rates least novel hold 39
+  // non-novel first candidates and 36 right ones of 90.
   float model_threshold = 0.6f;
   // Samples whose best query sample is better matched by a sample of another segment (the
   // query's part "belongs" to that segment) count score * (score / owner's score)^claim_power
@@ -130,6 +134,11 @@ struct SuggestOptions {
   // parts of many same-class models lost with the wrong ones; the gain relative to the probes'
   // mean with the segment ((a - b) / b) instead of their difference: weight 10 0.710 / 0.867 /
   // 0.774, 40 0.717 / 0.860 / 0.778, 70 0.723 / 0.863 / 0.770 against 0.710 / 0.860 / 0.777.
+  // And a learned order: a softmax over each candidate's order, its order before the
+  // consensus, relative mean, plain mean, mean after the claim, coverage ratio, share of its
+  // samples matching query samples it owns, both removal gains and share, trained on one half of
+  // 300 tests (most novel segment per model), replayed on the other: novelty +0.009 on one
+  // half, -0.006 on the other (noise).
   LocalRemovalOptions local_removal;
   float min_segment_share = 0.01f;  // ignore segments smaller than this share of the model
   float max_segment_share = 0.5f;   // ... or larger (the query's body, not a missing part)
@@ -192,6 +201,8 @@ struct SuggestOptions {
   // 0.768 (more models of other classes walked: same-class share of the page 54% -> 43%).
   // The lift itself costs ~2 ms per query; median query 0.54 -> 0.59-0.61 s on the 100 tests
   // (more distinct models walked, so more first reads of local signatures in one run).
+  // Again at later defaults (300 tests, 0.710 / 0.860 / 0.777 with 1): 1.25 0.690 / 0.837 /
+  // 0.786, 1.5 0.677 / 0.837 / 0.795: novelty at about its price in hits.
   float partial_weight = 1.0f;
   // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper): all
   // 1056 LPSB tests 0.720 / 0.865 / 0.763 off, 0.718 / 0.860 / 0.771 on.
