@@ -62,7 +62,8 @@ inspire_area(sampling DEPS inspire_core)
 inspire_area(descriptors DEPS inspire_geometry inspire_sampling)
 # The local signatures' per-sample folds and checks are loops of run-time length, which -O2's
 # "very cheap" vectorizer model leaves scalar; its dynamic model vectorizes them (integer and
-# non-reassociated float code: the same results). BM_LocalSignaturesSubsample8 2.32 -> 2.11 ms.
+# non-reassociated float code: the same results). BM_LocalSignaturesSubsample8 (375 samples, as
+# given) 2.65 -> 1.90 ms.
 set_source_files_properties(${CMAKE_SOURCE_DIR}/src/descriptors/local_signature.cpp PROPERTIES COMPILE_OPTIONS "-fvect-cost-model=dynamic")
 inspire_area(segmentation DEPS inspire_descriptors ${QHULLCPP} ${QHULL_R} ${MAXFLOW})
 inspire_area(search DEPS inspire_descriptors)

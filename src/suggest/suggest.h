@@ -88,7 +88,10 @@ struct SuggestOptions {
   // query's samples: a part the query has owns about its share of the query. 0: off.
   // Measured as claim_power (claim_power 8): hit@4 / hit@12 / novelty@12 0.60 / 0.74 / 0.689
   // with 0; 0.61 / 0.77 / 0.700 with 0.5; 0.65 / 0.77 / 0.689 with 1; 0.64 / 0.78 / 0.682
-  // with 1.5; 0.61 / 0.74 / 0.670 with 3.
+  // with 1.5; 0.61 / 0.74 / 0.670 with 3. Again at later defaults, 300 tests (1: 0.710 / 0.860
+  // / 0.777): 0.5 0.697 / 0.840 / 0.777, 1.5 0.710 / 0.870 / 0.776, 2 0.710 / 0.867 / 0.774;
+  // all 1056 tests with 1.5: 0.7254 / 0.8703 / 0.7826 against 0.7206 / 0.8646 / 0.7846 (hits
+  // for novelty, the target still unmet). claim_power 12 (300 tests): 0.713 / 0.863 / 0.776.
   float coverage_power = 1.0f;
   // Removal cue (not in the paper): the query is "a model minus a part", so a segment whose
   // removal makes its model more like the query is likely the part the query lacks. Among a
