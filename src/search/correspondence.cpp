@@ -268,7 +268,7 @@ PartSpace build_space(const LocalSignatures& q, bool spin, const FeatureTable& t
   }
   // The fitting rows' features, sparse (compressed rows) and not centred: the centred products
   // are X Y = Xs Y - 1 (mu^T Y) and X^T Z = Xs^T Z - mu (1^T Z). Fitting all 3000 query samples
-  // (the default, see fit_samples) took 550 ms per query with a dense centred X, 300 ms so.
+  // took 550 ms per query with a dense centred X, 300 ms so (see fit_samples).
   const int nf = static_cast<int>(fit.size());
   std::vector<int> xs_begin(static_cast<size_t>(nf) + 1, 0), xs_col;
   std::vector<float> xs_val;

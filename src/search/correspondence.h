@@ -65,8 +65,13 @@ struct CorrespondenceIndexOptions {
   float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map (1.0 vs 0.8:
                                 // recall 0.968 vs 0.966 on those pairs; 1.2: 0.965)
   int feature_levels = 0;  // pyramid levels in the feature map, finest first (0: all)
-  int fit_samples = 0;     // query samples used to fit the principal subspaces (<= 0: all; all
-                           // vs 512: recall 0.973 vs 0.966 at 63 dims, the build 300 vs 170 ms)
+  // Query samples that fit the principal subspaces (<= 0: all; all vs 512: recall 0.973 vs
+  // 0.966 at 63 dims, the build 300 vs 170 ms). At 47 dims, `inspire eval correspondence` (64
+  // LPSB pairs, one core): all 3000 recall 0.968, build 263 ms; 2048 0.966; 1536 0.965; 1024
+  // 0.962, 127 ms; 768 0.960. Part completion with 1024, all 1056 LPSB tests: 0.7235 / 0.8646 /
+  // 0.7837 against 0.7206 / 0.8646 / 0.7846 (novelty 11 page entries of 12672 lower); 300
+  // tests 0.717 / 0.860 / 0.776 against 0.710 / 0.860 / 0.777, median query 0.591 -> 0.470 s.
+  int fit_samples = 1024;
   std::uint64_t seed = 1;  // which query samples fit the subspace (reproducible)
   bool int8_scan = true;   // 8-bit coordinates in the scan where the CPU has AVX-512 VNNI
                            // (4x the products per instruction; else the float scan)

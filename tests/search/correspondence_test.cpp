@@ -231,10 +231,11 @@ TEST_F(CorrespondenceTest, BoundedRerankChangesNoResult) {
 }
 
 TEST_F(CorrespondenceTest, SubspaceFitOnASubsetStillWorks) {
-  // The subspaces fitted on all query samples (the default) or on a subset.
-  CorrespondenceIndexOptions sub;
+  // The subspaces fitted on all query samples or on a subset.
+  CorrespondenceIndexOptions all, sub;
+  all.fit_samples = 0;
   sub.fit_samples = 256;
-  const Compared a = compare(*exact_, CorrespondenceIndex(*query_).match(*model_));
+  const Compared a = compare(*exact_, CorrespondenceIndex(*query_, all).match(*model_));
   const Compared b = compare(*exact_, CorrespondenceIndex(*query_, sub).match(*model_));
   EXPECT_TRUE(a.never_above);
   EXPECT_TRUE(b.never_above);
