@@ -4,7 +4,8 @@
 // index build per query (and with borrowed subspaces), one approximate query/model pair, exact all-pairs, and one pair of the
 // cross-model consensus.
 // Then prints the `inspire eval correspondence` figures on a few pairs (recall, error, speed-up).
-// Timings to read: the CPU column (single thread).
+// Timings to read: the CPU column (single thread), except BM_IndexBuild/2, whose Time column is
+// the wall time of a build on 2 threads.
 #include <benchmark/benchmark.h>
 #include <tbb/task_arena.h>
 
