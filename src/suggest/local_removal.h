@@ -28,7 +28,12 @@ struct LocalRemovalOptions {
   // sample) 0.7235 / 0.8646 / 0.7853, 2 0.7206 / 0.8646 / 0.7846; 300 tests 1 0.710 / 0.860 /
   // 0.778, 2 0.710 / 0.860 / 0.777, 3 0.707 / 0.857 / 0.775 (context stride 12 with every
   // sample a probe 0.697 / 0.853 / 0.774, 16 0.703 / 0.853 / 0.775). Median query (300 tests, 2
-  // cores) 0.72 s at 1, 0.61 s at 2; the server's page for Airplane/61 1.00 s -> 0.88 s.
+  // cores) 0.72 s at 1, 0.61 s at 2; the server's page for Airplane/61 1.00 s -> 0.88 s. Also
+  // tried (300 tests, partial_weight 1: 0.717 / 0.860 / 0.776): the gain over the probes of the
+  // other tested candidates only (the segments whose scores are in doubt), weight 50 0.710 /
+  // 0.867 / 0.770, 20 0.710 / 0.867 / 0.771; the probes weighted by how poorly they matched
+  // with the whole context, (1 - score / highest)^1 0.713 / 0.860 / 0.775, ^3 0.703 / 0.857 /
+  // 0.774.
   int probe_stride = 2;
 };
 

@@ -81,7 +81,16 @@ struct SuggestOptions {
   // the cut, all 1056 tests 0.721 / 0.856 / 0.775 against 0.719 / 0.854 / 0.776. Look-alike
   // segments (segment shapes >= 0.9 alike, shares within a factor 2, e.g. a pair of wings) made
   // one owner for the claim and the coverage: 300 tests 0.693 / 0.860 / 0.768 against 0.703 /
-  // 0.860 / 0.768.
+  // 0.860 / 0.768. Two more (300 tests at partial_weight 1, against 0.717 / 0.860 / 0.776):
+  // every sample's score divided by how well the first 5 models of the walk match its best
+  // query sample's neighbourhood (8 query neighbours, normalized per model; meant for query
+  // parts next to the cut, which no model matches well), power 0.5 0.717 / 0.853 / 0.774, 1
+  // 0.710 / 0.843 / 0.770, -0.5 0.707 / 0.860 / 0.773, 10 models unsmoothed 0.717 / 0.857 /
+  // 0.774; and twins (a symmetric pair, such as an Armadillo's two feet, of which one often
+  // looks missing and the other present): each candidate's score the geometric mean of its and
+  // its twin's, the twin its most alike segment shape (>= 0.9, shares within a factor 2) 0.713
+  // / 0.860 / 0.774, >= 0.95 0.717 / 0.860 / 0.776; the same with the ground truth's twins (same
+  // label), replayed: 0.713 / 0.853 / 0.782 at most.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
@@ -205,8 +214,16 @@ struct SuggestOptions {
   // The lift itself costs ~2 ms per query; median query 0.54 -> 0.59-0.61 s on the 100 tests
   // (more distinct models walked, so more first reads of local signatures in one run).
   // Again at later defaults (300 tests, 0.710 / 0.860 / 0.777 with 1): 1.25 0.690 / 0.837 /
-  // 0.786, 1.5 0.677 / 0.837 / 0.795: novelty at about its price in hits.
-  float partial_weight = 1.0f;
+  // 0.786, 1.5 0.677 / 0.837 / 0.795: novelty at about its price in hits. All 1056 tests at the
+  // defaults of 2026-12-22 (1: 0.7235 / 0.8646 / 0.7837): 1.35 0.684 / 0.857 / 0.799, 1.45
+  // 0.674 / 0.855 / 0.803, 1.5 0.678 / 0.850 / 0.804 (with coverage_power 1.5 0.679 / 0.851 /
+  // 0.800). 1.45 (a deviation from 1, which had been chosen for hits): the one weight tried
+  // that meets all three targets of part completion, novelty bought with hit@4's wide margin and
+  // a little of hit@12's. The lift walks more models of other classes (same-class share of the
+  // first 12 suggestions 0.423 -> 0.387), whose parts the query lacks 92% of the time, against
+  // 62% for same-class models' first candidates; each half of the tests gains novelty (even /
+  // odd 0.783 -> 0.804, 0.785 -> 0.801).
+  float partial_weight = 1.45f;
   // Cross-model consensus of the segment order (suggest/consensus.h; not in the paper): all
   // 1056 LPSB tests 0.720 / 0.865 / 0.763 off, 0.718 / 0.860 / 0.771 on.
   ConsensusOptions consensus;

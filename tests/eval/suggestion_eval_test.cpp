@@ -49,8 +49,8 @@ TEST(SuggestionEval, PartCompletionFloorOnAnLpsbSubset) {
   // scale on (SuggestOptions::query_scale) 16 of 24, 14 of 24, 0.823; with the branch split at
   // 0.06 and the merge at 3.5 (segment_mesh.h) 17 of 24, 14 of 24, 0.830; with the local
   // removal cue (SuggestOptions::local_removal) at stride 8 16 of 24, 13 of 24, 0.833 (at
-  // stride 6 18 of 24, 15 of 24, 0.854). The floors are well
-  // below that.
+  // stride 6 18 of 24, 15 of 24, 0.854); 2026-12-22, partial_weight 1.45, 17 of 24, 14 of 24,
+  // 0.837 (the same as with 1). The floors are well below that.
   EXPECT_GE(r.hit_at_12, 0.5) << to_json(r).dump();    // 12 of 24
   EXPECT_GE(r.hit_at_4, 0.375) << to_json(r).dump();   // 9 of 24
   EXPECT_GE(r.novelty_at_12, 0.7) << to_json(r).dump();
