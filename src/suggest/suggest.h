@@ -90,7 +90,11 @@ struct SuggestOptions {
   // looks missing and the other present): each candidate's score the geometric mean of its and
   // its twin's, the twin its most alike segment shape (>= 0.9, shares within a factor 2) 0.713
   // / 0.860 / 0.774, >= 0.95 0.717 / 0.860 / 0.776; the same with the ground truth's twins (same
-  // label), replayed: 0.713 / 0.853 / 0.782 at most.
+  // label), replayed: 0.713 / 0.853 / 0.782 at most; at partial_weight 1.45, all 1056 tests,
+  // that oracle 0.682 / 0.850 / 0.805 against 0.674 / 0.855 / 0.803. Twins by the model's
+  // reflective symmetry (segmentation/symmetry.h; a segment's twin holds the mirror partners,
+  // within 0.03, of half its samples), 300 tests at 1.45 (0.667 / 0.840 / 0.793): 0.680 / 0.840
+  // / 0.793, with 0.3 of the twin's score 0.663 / 0.840 / 0.791.
   float claim_power = 8.0f;
   // A segment's mean is also multiplied by min(1, owned / expected)^coverage_power, owned being
   // the query samples it owns (see claim_power) and expected its share of the model times the
