@@ -221,8 +221,9 @@ struct SuggestOptions {
   // 0.786, 1.5 0.677 / 0.837 / 0.795: novelty at about its price in hits. All 1056 tests at the
   // defaults of 2026-12-22 (1: 0.7235 / 0.8646 / 0.7837): 1.35 0.684 / 0.857 / 0.799, 1.45
   // 0.674 / 0.855 / 0.803, 1.5 0.678 / 0.850 / 0.804 (with coverage_power 1.5 0.679 / 0.851 /
-  // 0.800). 1.45 (a deviation from 1, which had been chosen for hits): the one weight tried
-  // that meets all three targets of part completion, novelty bought with hit@4's wide margin and
+  // 0.800). 1.45 (a deviation from 1, which had been chosen for hits): of the weights tried,
+  // the one that meets all three targets of part completion with some margin on each (1.5
+  // meets hit@12 by one test, 1.35 misses novelty), novelty bought with hit@4's wide margin and
   // a little of hit@12's. The lift walks more models of other classes (same-class share of the
   // first 12 suggestions 0.423 -> 0.387), whose parts the query lacks 92% of the time, against
   // 62% for same-class models' first candidates; each half of the tests gains novelty (even /
