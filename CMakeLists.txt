@@ -78,6 +78,11 @@ inspire_area(cli DEPS inspire_library inspire_suggest inspire_assembly inspire_r
 
 add_executable(inspire src/main.cpp)
 target_link_libraries(inspire PRIVATE inspire_cli)
+# The process load_mesh parses files in (io/parser_sandbox.h); every program that loads meshes
+# finds it beside itself, so each executable below depends on it.
+add_executable(inspire-mesh-worker src/mesh_worker_main.cpp)
+target_link_libraries(inspire-mesh-worker PRIVATE inspire_io)
+add_dependencies(inspire inspire-mesh-worker)
 
 # Tests mirror sources: tests/<area>/<algo>_test.cpp -> executable <algo>_test linked to
 # that area's library.
@@ -102,6 +107,7 @@ foreach(dir ${test_areas})
       target_compile_definitions(${tname} PRIVATE
         INSPIRE_SOURCE_DIR="${CMAKE_SOURCE_DIR}" INSPIRE_BINARY_DIR="${CMAKE_BINARY_DIR}"
         INSPIRE_EXE="$<TARGET_FILE:inspire>")
+      add_dependencies(${tname} inspire-mesh-worker)
       if(area STREQUAL "cli")
         add_dependencies(${tname} inspire)
       endif()
@@ -125,4 +131,5 @@ foreach(b ${benches})
   get_filename_component(bname ${b} NAME_WE)
   add_executable(${bname} ${b})
   target_link_libraries(${bname} PRIVATE inspire_cli benchmark::benchmark)
+  add_dependencies(${bname} inspire-mesh-worker)
 endforeach()

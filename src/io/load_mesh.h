@@ -1,7 +1,10 @@
-// Mesh loading through Assimp: any format an artist has (OBJ, FBX, glTF/GLB, PLY, STL, OFF,
-// DAE, 3DS), flattened to one triangle soup.
+// Mesh loading: any format an artist has (OBJ, FBX, glTF/GLB, PLY, STL, OFF, DAE, 3DS),
+// flattened to one triangle soup. Files come from anywhere, so the parser runs in a worker
+// process (io/parser_sandbox.h) with a time and a memory limit: a parser that crashes, hangs or
+// blows up on a hostile file costs that file a clear InputError, never the caller.
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
 #include <string>
 
@@ -9,9 +12,19 @@
 
 namespace inspire {
 
+// Which other files a mesh file may open (an OBJ's .mtl, a glTF's .bin, textures).
+enum class CompanionFiles {
+  kSameFolder,  // regular files inside the file's own folder: no "..", absolute path, link out or device
+  kNone,        // the file opens only itself (uploads); embedded and data-URI buffers still work
+};
+
 struct LoadMeshOptions {
   bool join_identical_vertices = true;  // weld duplicate vertices (keeps face order)
   long long max_faces = 20'000'000;     // refuse larger meshes with an InputError
+  CompanionFiles companions = CompanionFiles::kSameFolder;  // what else the file may open
+  bool isolate = true;                  // parse in a worker process (false: in this process)
+  double time_limit_s = 60;             // isolated: a parse taking longer is ended and refused
+  std::size_t memory_limit_mb = 6144;   // isolated: the worker's address-space limit
 };
 
 struct LoadMeshResult {
@@ -24,7 +37,8 @@ struct LoadMeshResult {
 // face_node[f] names the scene node that face f came from. Polygons are triangulated.
 // Throws InputError naming the file and the problem for: a missing or unreadable file, an
 // empty or truncated file, a file that is not a mesh, a mesh with no faces, NaN or infinite
-// coordinates, or more than max_faces faces.
+// coordinates, more than max_faces faces, a companion file it may not open, and (isolated) a
+// parser that crashed, ran out of memory or time. Thread-safe.
 LoadMeshResult load_mesh(const std::filesystem::path& path, const LoadMeshOptions& options = {});
 
 // True when the extension is one load_mesh is meant for (used to filter folders when indexing).
