@@ -25,6 +25,7 @@ struct IndexArgs {
   int threads = 0;
   int samples = 3000;
   bool force = false;
+  bool retry_failed = false;
   bool quiet = false;
   bool json = false;
 };
@@ -33,29 +34,42 @@ int run_index(const IndexArgs& a) {
   IndexOptions o;
   o.threads = a.threads;
   o.force = a.force;
+  o.retry_failed = a.retry_failed;
   o.analyze.sampling.count = a.samples;
   std::vector<fs::path> inputs(a.inputs.begin(), a.inputs.end());
   const auto files = collect_mesh_files(inputs);
   if (files.empty()) throw InputError("no mesh files found in the given inputs");
   ProgressBar bar("indexing", files.size(), !a.quiet);
   IndexResult r = index_library(inputs, a.library, o, bar.callback(), [&](const IndexFileError& e) {
-    // One line per file that cannot be used; the run goes on.
+    // One line per file that cannot be used as it happens; the run goes on. Files refused by an
+    // earlier run are listed in the summary only.
+    if (e.earlier) return;
     std::fprintf(stderr, "%sinspire: skipped %s: %s\n", stderr_is_terminal() ? "\r\033[K" : "", e.path.c_str(),
                  e.message.c_str());
   });
   bar.finish();
   if (a.json) {
+    nlohmann::json refused = nlohmann::json::array();
+    for (const IndexFileError& e : r.errors)
+      refused.push_back({{"path", e.path}, {"message", e.message}, {"earlier", e.earlier}});
     nlohmann::json j = {{"added", r.added},     {"updated", r.updated}, {"unchanged", r.unchanged},
-                        {"failed", r.failed}, {"upgraded", r.upgraded}, {"seconds", r.seconds}, {"cpu_seconds_per_model", r.cpu_seconds_per_model},
-                        {"library", a.library}};
+                        {"failed", r.failed}, {"upgraded", r.upgraded}, {"repaired", r.repaired},
+                        {"refused_before", r.refused_before}, {"refused", refused}, {"seconds", r.seconds},
+                        {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"library", a.library}};
     std::cout << j.dump(2) << "\n";
   } else {
-    std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d upgraded, %d failed in %.1f s (%.3f s per model per core)\n",
-                files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.failed, r.seconds,
-                r.cpu_seconds_per_model);
+    std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d upgraded, %d repaired, %d failed, "
+                "%d refused before in %.1f s (%.3f s per model per core)\n",
+                files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.repaired, r.failed,
+                r.refused_before, r.seconds, r.cpu_seconds_per_model);
+    if (!r.errors.empty()) std::printf("files not in the library:\n");
+    for (const IndexFileError& e : r.errors)
+      std::printf("  %s: %s%s\n", e.path.c_str(), e.message.c_str(),
+                  e.earlier ? " (refused by an earlier run and unchanged; --retry-failed tries again)" : "");
   }
   // Partial success is success; nothing usable at all is a failure.
-  return r.failed > 0 && r.added + r.updated + r.unchanged == 0 ? 1 : 0;
+  const int usable = r.added + r.updated + r.unchanged + r.upgraded + r.repaired;
+  return r.failed + r.refused_before > 0 && usable == 0 ? 1 : 0;
 }
 
 struct SearchArgs {
@@ -70,6 +84,7 @@ struct SearchArgs {
 int run_search(const SearchArgs& a) {
   LibraryStore store = LibraryStore::open(a.library, OpenMode::kReadOnly);
   const LibraryIndex index = LibraryIndex::load(store);
+  warn_damaged(index.damaged());
   if (index.size() == 0) throw InputError(a.library + ": the library has no indexed models");
   AnalyzeOptions ao;
   if (auto n = store.meta_get("samples")) ao.sampling.count = std::stoi(*n);
@@ -108,6 +123,10 @@ int run_search(const SearchArgs& a) {
 
 bool stderr_is_terminal() { return isatty(fileno(stderr)) != 0; }
 
+void warn_damaged(const std::vector<DamagedModel>& damaged) {
+  for (const DamagedModel& d : damaged) std::fprintf(stderr, "warning: %s\n", d.message.c_str());
+}
+
 void register_library_commands(CLI::App& app, Action& action) {
   auto ia = std::make_shared<IndexArgs>();
   CLI::App* index = app.add_subcommand("index", "Add meshes (files or folders, searched recursively) to a library");
@@ -115,7 +134,8 @@ void register_library_commands(CLI::App& app, Action& action) {
   index->add_option("--library,-l", ia->library, "Library file (created when missing)")->required();
   index->add_option("--threads,-j", ia->threads, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   index->add_option("--samples", ia->samples, "Surface samples per model (paper: 3000)")->check(CLI::Range(100, 100000));
-  index->add_flag("--force", ia->force, "Re-analyze files even when unchanged");
+  index->add_flag("--force", ia->force, "Re-analyze files even when unchanged (failed ones too)");
+  index->add_flag("--retry-failed", ia->retry_failed, "Try again the files an earlier run refused, even when unchanged");
   index->add_flag("--quiet,-q", ia->quiet, "No progress bar");
   index->add_flag("--json", ia->json, "Print the summary as JSON");
   index->callback([&action, ia] { action = [ia] { return run_index(*ia); }; });

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <functional>
+#include <vector>
 
 namespace CLI {
 class App;
@@ -20,7 +21,11 @@ void register_segment_commands(CLI::App& app, Action& action);  // segment, rend
 void register_serve_commands(CLI::App& app, Action& action);
 void register_assemble_commands(CLI::App& app, Action& action);  // assemble
 
+struct DamagedModel;
+
 // Shared flag helpers.
 bool stderr_is_terminal();
+// One warning line on stderr per model a library passed over for damaged data.
+void warn_damaged(const std::vector<DamagedModel>& damaged);
 
 }  // namespace inspire

@@ -53,6 +53,7 @@ int run_suggest(const SuggestArgs& a) {
     std::fprintf(stderr, "  model %2d %-10s %-40s %d suggestion%s%s (%.0f ms)\n", m.model_rank, rec.class_name.c_str(),
                  fs::path(rec.path).filename().c_str(), m.suggestions, s.size() == 1 ? "" : "s", why.c_str(), m.ms);
   });
+  warn_damaged(lib.damaged());  // those found at load and those the query found
 
   nlohmann::json list = nlohmann::json::array();
   std::map<int, Mesh> sources;  // library model index -> its mesh in original units

@@ -4,6 +4,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <map>
 #include <atomic>
 #include <chrono>
 #include <mutex>
@@ -72,6 +73,31 @@ bool removal_current(const LibraryStore& store, std::int64_t id, const RemovalOp
   }
 }
 
+// Whether the blob of `kind` decodes with `decode` (false: missing or damaged).
+template <class Decode>
+bool blob_decodes(const LibraryStore& store, std::int64_t id, const char* kind, Decode decode) {
+  const auto blob = store.get_blob(id, kind);
+  if (!blob) return false;
+  try {
+    decode(*blob);
+    return true;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+// Whether the signatures and samples every model has (what analyze_mesh makes) are readable;
+// a model failing this is analyzed again from its file.
+bool base_blobs_intact(const LibraryStore& store, std::int64_t id) {
+  auto signature = [](const std::vector<std::uint8_t>& b) { Signature::from_bytes(b); };
+  return blob_decodes(store, id, kBlobD3, signature) && blob_decodes(store, id, kBlobD2, signature) &&
+         blob_decodes(store, id, kBlobSamples, [](const std::vector<std::uint8_t>& b) { samples_from_bytes(b); });
+}
+
+bool local_intact(const LibraryStore& store, std::int64_t id) {
+  return blob_decodes(store, id, kBlobLocal, [](const std::vector<std::uint8_t>& b) { LocalSignatures::from_bytes(b); });
+}
+
 }  // namespace
 
 IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& library, const IndexOptions& options,
@@ -93,30 +119,48 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     bool existed;
     std::int64_t upgrade_id = 0;  // > 0: unchanged model that only lacks the library stages
     bool removal_only = false;    // ... and of them only the removal signatures
+    bool repair = false;          // unchanged, but its stored signatures or samples are damaged
   };
   std::vector<Job> jobs;
   std::mutex mu;
-  auto report = [&](const std::string& path, const std::string& message) {
+  // A failure is recorded with the file's hash (empty when it could not be read), so later runs
+  // pass the unchanged file over.
+  auto report = [&](const std::string& path, const std::string& hash, const std::string& message) {
     IndexFileError e{path, message};
     std::lock_guard<std::mutex> lock(mu);
     ++result.failed;
     result.errors.push_back(e);
+    if (!hash.empty()) store.record_failure({path, hash, message});
     if (on_error) on_error(e);
   };
+  std::map<std::string, FailureRecord> failed_before;
+  for (FailureRecord& f : store.failures()) failed_before.emplace(f.path, std::move(f));
   for (const fs::path& f : files) {
     std::string hash;
     try {
       hash = file_hash(f);
     } catch (const std::exception& e) {
-      report(f.string(), e.what());
+      report(f.string(), "", e.what());
+      continue;
+    }
+    if (const auto it = failed_before.find(f.string());
+        it != failed_before.end() && it->second.hash == hash && !options.retry_failed && !options.force) {
+      IndexFileError e{f.string(), it->second.message, true};
+      ++result.refused_before;
+      result.errors.push_back(e);
+      if (on_error) on_error(e);
       continue;
     }
     const auto rec = store.find_by_path(f.string());
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
+      if (!base_blobs_intact(store, rec->id)) {
+        jobs.push_back({f, hash, true, 0, false, true});
+        continue;
+      }
       const auto kinds = store.blob_kinds(rec->id);
       auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
       const std::optional<SegmentLabels> segments = has(kBlobSegments) ? stored_segments(store, rec->id) : std::nullopt;
-      const bool stages = segments && has(kBlobLocal);
+      const bool stages = segments && local_intact(store, rec->id);
       if (!options.analyze.library_stages ||
           (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal, *segments))) {
         ++result.unchanged;
@@ -129,7 +173,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
   }
 
   const std::size_t total = files.size();
-  std::atomic<std::size_t> done{static_cast<std::size_t>(result.unchanged + result.failed)};
+  std::atomic<std::size_t> done{static_cast<std::size_t>(result.unchanged + result.failed + result.refused_before)};
   if (progress) progress(done, total);
   std::atomic<long long> analyzed{0};
   double cpu_total = 0;
@@ -192,15 +236,17 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
       rec.transform = a.to_unit;
       store.put_model(rec, model_blobs(a));
       std::lock_guard<std::mutex> lock(mu);
-      (job.existed ? result.updated : result.added)++;
+      (job.repair ? result.repaired : job.existed ? result.updated : result.added)++;
       cpu_total += a.cpu_seconds;
       ++analyzed;
     } catch (const InputError& e) {
       // The loader's messages already name the file.
       const std::string msg = e.what();
-      report(job.path.string(), msg.rfind(job.path.string(), 0) == 0 ? msg.substr(job.path.string().size() + 2) : msg);
+      report(job.path.string(), job.hash,
+             msg.rfind(job.path.string(), 0) == 0 ? msg.substr(job.path.string().size() + 2) : msg);
     } catch (const std::exception& e) {
-      report(job.path.string(), std::string("internal error: ") + e.what());
+      // Not the file's fault (e.g. the parser worker could not start): not recorded against it.
+      report(job.path.string(), "", std::string("internal error: ") + e.what());
     }
     const std::size_t d = ++done;
     if (progress) progress(d, total);

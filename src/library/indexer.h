@@ -15,11 +15,13 @@ struct IndexOptions {
   AnalyzeOptions analyze;   // per-model pipeline settings (samples, SDF, signatures, segments)
   int threads = 0;          // worker threads (0 = all cores)
   bool force = false;       // re-analyze files even when their hash is unchanged
+  bool retry_failed = false;  // try files that failed before even when they are unchanged
 };
 
 struct IndexFileError {
   std::string path;     // the file that could not be used
   std::string message;  // why, one line
+  bool earlier = false; // refused by an earlier run and unchanged since: not tried again
 };
 
 struct IndexResult {
@@ -27,7 +29,9 @@ struct IndexResult {
   int updated = 0;      // files whose content changed (or forced)
   int unchanged = 0;    // skipped: same path and content hash
   int upgraded = 0;     // unchanged files that only needed new stages (e.g. segments)
-  int failed = 0;       // files that could not be used (see errors)
+  int repaired = 0;     // unchanged files whose stored data was damaged, made again
+  int failed = 0;       // files that could not be used now (see errors)
+  int refused_before = 0;  // unchanged files that failed before, passed over (in errors, `earlier`)
   std::vector<IndexFileError> errors;
   double seconds = 0;   // wall time
   double cpu_seconds_per_model = 0;  // mean CPU time of one model's analysis (one thread, after loading)
@@ -40,8 +44,11 @@ std::vector<std::filesystem::path> collect_mesh_files(const std::vector<std::fil
 // Indexes every mesh of `inputs` into the library at `library` (created when missing).
 // Parallel over files (TBB); each model is written in its own transaction as soon as it is
 // analyzed, so a killed run resumes where it stopped. A file that cannot be used is
-// reported in the result and the run goes on. `on_error` (optional) is called for each as
-// it happens. The library's class of a model is its parent folder's name.
+// reported in the result, recorded in the library with its content hash (and passed over by
+// later runs until it changes, unless retry_failed), and the run goes on. A model whose stored
+// blobs fail their check is made again. Files are parsed in a worker process (io/load_mesh.h),
+// so a file that crashes or hangs the parser is one failed file. `on_error` (optional) is
+// called for each failure as it happens. The library's class of a model is its parent folder's name.
 // Throws InputError when the library cannot be opened or written, or no input exists.
 IndexResult index_library(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& library,
                           const IndexOptions& options, const ProgressFn& progress = {},

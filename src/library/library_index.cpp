@@ -35,6 +35,7 @@ LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<b
   std::unordered_map<std::int64_t, std::size_t> pos;
   for (std::size_t i = 0; i < all.size(); ++i) pos[all[i].id] = i;
   std::vector<Signature> d3(all.size()), d2(all.size());
+  std::vector<std::string> damage(all.size());  // per model: what failed its check, if anything
   auto read = [&](const char* kind, std::vector<Signature>& out) {
     store.for_each_blob(kind, [&](std::int64_t id, const std::uint8_t* data, std::size_t size) {
       auto it = pos.find(id);
@@ -42,23 +43,31 @@ LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<b
       try {
         out[it->second] = Signature::from_bytes(data, size);
       } catch (const InputError& e) {
-        throw InputError(store.path().string() + ": model " + all[it->second].path + ": damaged " + kind +
-                         " signature (" + e.what() + ")");
+        if (damage[it->second].empty())
+          damage[it->second] = store.path().string() + ": model " + all[it->second].path + ": damaged " + kind +
+                               " signature (" + e.what() + "); passed over (`inspire index` on the library makes it again)";
       }
     });
   };
   read(kBlobD3, d3);
   read(kBlobD2, d2);
   std::vector<ModelRecord> records;
+  std::vector<DamagedModel> damaged;
   std::vector<Signature> k3, k2;
   for (std::size_t i = 0; i < all.size(); ++i) {
+    if (!damage[i].empty()) {
+      damaged.push_back({all[i].path, damage[i]});
+      continue;
+    }
     if (d3[i].empty() || d2[i].empty()) continue;  // not analyzed (yet)
     if (keep && !keep(all[i])) continue;
     records.push_back(all[i]);
     k3.push_back(std::move(d3[i]));
     k2.push_back(std::move(d2[i]));
   }
-  return from_signatures(std::move(records), std::move(k3), std::move(k2));
+  LibraryIndex li = from_signatures(std::move(records), std::move(k3), std::move(k2));
+  li.damaged_ = std::move(damaged);
+  return li;
 }
 
 std::vector<float> LibraryIndex::scan(const Signature& query, bool use_d2) const {

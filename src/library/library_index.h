@@ -41,13 +41,19 @@ struct SearchResult {
   double scan_ms = 0;           // time of the similarity scan over the whole library
 };
 
+// A model a loaded library leaves out because its stored data failed its check.
+struct DamagedModel {
+  std::string path;     // the model's source file
+  std::string message;  // one line naming the library, the model and what is damaged
+};
+
 // Owns its records and signature arrays; immutable after load, so every const method is
 // safe to call from several threads at once.
 class LibraryIndex {
  public:
   // Loads every model of `store` that has signatures (and, when `keep` is given, for which
-  // keep(record) is true). Throws InputError when a stored signature is damaged (naming the
-  // model).
+  // keep(record) is true). A model whose stored signature is damaged is left out and listed
+  // in damaged(); the rest of the library is served.
   static LibraryIndex load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep = {});
   // Builds an index from signatures in memory (eval, tests); records may be synthetic. Both
   // build the D3 neighbourhood graph for re-ranking (n scans of the library).
@@ -55,6 +61,8 @@ class LibraryIndex {
                                       std::vector<Signature> d2, const RerankOptions& rerank = {});
 
   const std::vector<ModelRecord>& models() const { return records_; }
+  // Models left out at load because their signatures were damaged (`inspire index` remakes them).
+  const std::vector<DamagedModel>& damaged() const { return damaged_; }
   int size() const { return static_cast<int>(records_.size()); }
   const Signature& d3(int i) const { return d3_[static_cast<std::size_t>(i)]; }
   const Signature& d2(int i) const { return d2_[static_cast<std::size_t>(i)]; }
@@ -73,6 +81,7 @@ class LibraryIndex {
 
  private:
   std::vector<ModelRecord> records_;
+  std::vector<DamagedModel> damaged_;
   std::vector<Signature> d3_, d2_;
   std::shared_ptr<SignatureIndex> d3_index_, d2_index_;
   std::shared_ptr<NeighbourhoodGraph> d3_graph_;

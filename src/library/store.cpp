@@ -55,6 +55,15 @@ CREATE TABLE blobs(
 );
 CREATE INDEX blobs_kind ON blobs(kind, model_id);
 )sql",
+    // 1 -> 2
+    R"sql(
+CREATE TABLE failures(
+  path      TEXT PRIMARY KEY NOT NULL,
+  hash      TEXT NOT NULL,
+  message   TEXT NOT NULL,
+  failed_at INTEGER NOT NULL
+);
+)sql",
 };
 static_assert(std::size(kMigrations) == kLibrarySchemaVersion,
               "one migration per schema version");
@@ -396,23 +405,26 @@ LibraryStore LibraryStore::open(const fs::path& path, OpenMode mode) {
     if (!empty) check_ours();
 
     if (empty || version < kLibrarySchemaVersion) {
-      if (!rw) {
+      if (!rw && !empty && version >= kOldestReadableSchemaVersion) {
+        // Read as it is: what later versions added only the indexer uses.
+      } else if (!rw) {
         if (empty) not_ours(path, "the database is empty");
         throw InputError("library " + quoted(path) + " has schema version " +
                          std::to_string(version) + ", older than this build's (" +
                          std::to_string(kLibrarySchemaVersion) +
                          "); open it for writing once (inspire index) to upgrade it");
+      } else {
+        if (empty)  // only takes effect before the first page is written
+          im->exec(("PRAGMA page_size = " + std::to_string(kPageSize)).c_str(), doing);
+        Impl::Txn txn(*im, empty ? "cannot create" : "upgrading the schema");
+        // Another process may have created or upgraded it while we waited for the lock.
+        app = im->pragma_int("PRAGMA application_id", doing);
+        version = im->pragma_int("PRAGMA user_version", doing);
+        const bool still_empty = is_empty();
+        if (!still_empty) check_ours();
+        if (still_empty || version < kLibrarySchemaVersion) im->migrate(still_empty ? 0 : version);
+        txn.commit();
       }
-      if (empty)  // only takes effect before the first page is written
-        im->exec(("PRAGMA page_size = " + std::to_string(kPageSize)).c_str(), doing);
-      Impl::Txn txn(*im, empty ? "cannot create" : "upgrading the schema");
-      // Another process may have created or upgraded it while we waited for the lock.
-      app = im->pragma_int("PRAGMA application_id", doing);
-      version = im->pragma_int("PRAGMA user_version", doing);
-      const bool still_empty = is_empty();
-      if (!still_empty) check_ours();
-      if (still_empty || version < kLibrarySchemaVersion) im->migrate(still_empty ? 0 : version);
-      txn.commit();
     }
 
     if (rw) {
@@ -477,8 +489,44 @@ std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blob
   }
   im.hook("row");
   im.insert_blobs(id, blobs);
+  {
+    Impl::Stmt s(im, "DELETE FROM failures WHERE path = ?", "writing a model");
+    s.bind(1, rec.path).run();
+  }
   txn.commit();
   return id;
+}
+
+void LibraryStore::record_failure(const FailureRecord& failure) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.require_writable();
+  if (failure.path.empty()) throw std::invalid_argument("record_failure: empty path");
+  Impl::Stmt s(im,
+               "INSERT INTO failures(path, hash, message, failed_at) VALUES(?, ?, ?, ?) "
+               "ON CONFLICT(path) DO UPDATE SET hash = excluded.hash, message = excluded.message, "
+               "failed_at = excluded.failed_at",
+               "recording a failed file");
+  s.bind(1, failure.path).bind(2, failure.hash).bind(3, failure.message).bind(4, now_unix()).run();
+}
+
+bool LibraryStore::clear_failure(const std::string& path) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.require_writable();
+  Impl::Stmt s(im, "DELETE FROM failures WHERE path = ?", "clearing a failed file");
+  s.bind(1, path).run();
+  return sqlite3_changes64(im.db) > 0;
+}
+
+std::vector<FailureRecord> LibraryStore::failures() const {
+  const Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  std::vector<FailureRecord> out;
+  if (im.pragma_int("PRAGMA user_version", "reading failed files") < 2) return out;  // older library
+  Impl::Stmt s(im, "SELECT path, hash, message, failed_at FROM failures ORDER BY path", "reading failed files");
+  while (s.step()) out.push_back({s.text(0), s.text(1), s.text(2), s.i64(3)});
+  return out;
 }
 
 bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs) {

@@ -1,6 +1,7 @@
 // The library store: every indexed model's record and signatures, in one SQLite file.
 //
-// File format (schema version 1):
+// File format (schema version 2; version 1 files are read as they are, and upgraded when
+// opened for writing):
 //   PRAGMA application_id = 0x494E5350 ('INSP') marks the file as ours;
 //   PRAGMA user_version   = schema version (kLibrarySchemaVersion).
 //   meta(key TEXT PRIMARY KEY, value TEXT)      library-level settings (sample count,
@@ -12,6 +13,10 @@
 //                                               "d2", "samples", "segments", ...), so a
 //                                               later stage adds a kind without a schema
 //                                               change
+//   failures(path PRIMARY KEY, hash, message, failed_at)
+//                                               files the indexer could not use, with the
+//                                               content hash they had: passed over until
+//                                               they change (version 2)
 // New tables or columns go in as a new entry of the migration list in store.cpp; opening
 // an older library for writing upgrades it in one transaction.
 //
@@ -37,7 +42,10 @@ namespace inspire {
 // 'INSP': PRAGMA application_id of every Inspire library file.
 inline constexpr std::int32_t kLibraryApplicationId = 0x494E5350;
 // Schema version this build writes and reads (PRAGMA user_version).
-inline constexpr int kLibrarySchemaVersion = 1;
+inline constexpr int kLibrarySchemaVersion = 2;
+// The oldest schema a read-only open accepts as it is (later versions only added tables the
+// indexer alone uses).
+inline constexpr int kOldestReadableSchemaVersion = 1;
 
 enum class OpenMode {
   kReadOnly,   // the file must exist and be an Inspire library; writes throw logic_error
@@ -56,6 +64,14 @@ struct ModelRecord {
   std::int64_t file_size = 0;  // source file size in bytes (0 = unknown)
   std::int64_t mtime_ns = 0;   // source file modification time, ns since epoch (0 = unknown)
   std::int64_t indexed_at = 0; // unix seconds of the write; set by put_model, ignored there
+};
+
+// A file the indexer could not use (a row of `failures`).
+struct FailureRecord {
+  std::string path;           // the file, as the indexer was given it
+  std::string hash;           // its content hash when it failed (file_hash.h)
+  std::string message;        // why, one line
+  std::int64_t failed_at = 0; // unix seconds; set by record_failure, ignored there
 };
 
 // Per-model byte arrays by kind ("d3", "segments", ...). Encoding is the caller's.
@@ -108,6 +124,11 @@ class LibraryStore {
   // Deletes the model and all its blobs; returns false when the path was not stored.
   bool remove_model(const std::string& path);
 
+  // Records (or replaces) the failure of one file. put_model of the same path clears it.
+  void record_failure(const FailureRecord& failure);
+  // Forgets a file's failure; returns false when none was recorded.
+  bool clear_failure(const std::string& path);
+
   // Sets a library-level setting (inserted or replaced).
   void meta_set(const std::string& key, const std::string& value);
 
@@ -133,6 +154,9 @@ class LibraryStore {
                                               std::size_t size)>& fn) const;
   // Ids of models that have no blob of `kind`, ordered (the work list of a later stage).
   std::vector<std::int64_t> models_without(const std::string& kind) const;
+
+  // Every recorded failure, ordered by path (none for a version 1 library).
+  std::vector<FailureRecord> failures() const;
 
   std::optional<std::string> meta_get(const std::string& key) const;
   std::map<std::string, std::string> meta_all() const;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <bit>
+#include <mutex>
+#include <optional>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -17,6 +19,11 @@ struct SuggestionLibrary::Lazy {
   LibraryStore store;                        // own read-only handle (thread-safe)
   std::unique_ptr<std::once_flag[]> loaded;  // per model
   std::vector<LocalSignatures> local;        // per model, filled once under loaded[i]
+};
+
+struct SuggestionLibrary::Damage {
+  mutable std::mutex mu;
+  std::vector<DamagedModel> list;
 };
 
 struct SuggestionLibrary::Removal {
@@ -78,6 +85,7 @@ SuggestionLibrary::SuggestionLibrary(LibraryIndex index, std::vector<SuggestionM
     without_removal_ += removal_->kept[k] == nullptr;
   }
   affinities_ = std::make_unique<Affinities>();
+  damage_ = std::make_unique<Damage>();
   shapes_ = std::make_unique<Shapes>(Shapes{std::make_unique<std::once_flag[]>(n), std::vector<std::vector<Signature>>(n)});
 }
 
@@ -149,16 +157,25 @@ SuggestionLibrary::~SuggestionLibrary() = default;
 
 namespace {
 
-LocalSignatures local_from_blob(const LibraryStore& store, const ModelRecord& rec, const std::vector<std::uint8_t>& blob) {
-  try {
-    return LocalSignatures::from_bytes(blob);
-  } catch (const InputError& e) {
-    throw InputError(store.path().string() + ": model " + rec.path + ": damaged local signatures (" + e.what() +
-                     "; `inspire index --force` on the library makes them again)");
-  }
+std::string damage_message(const LibraryStore& store, const ModelRecord& rec, const std::string& what,
+                           const std::string& why) {
+  return store.path().string() + ": model " + rec.path + ": damaged " + what + " (" + why +
+         "); passed over (`inspire index` on the library makes it again)";
 }
 
 }  // namespace
+
+std::vector<DamagedModel> SuggestionLibrary::damaged() const {
+  std::lock_guard lock(damage_->mu);
+  return damage_->list;
+}
+
+void SuggestionLibrary::note_damaged(DamagedModel d) const {
+  std::lock_guard lock(damage_->mu);
+  for (const DamagedModel& e : damage_->list)
+    if (e.path == d.path && e.message == d.message) return;
+  damage_->list.push_back(std::move(d));
+}
 
 const LocalSignatures& SuggestionLibrary::local(int i) const {
   const auto k = static_cast<std::size_t>(i);
@@ -166,8 +183,12 @@ const LocalSignatures& SuggestionLibrary::local(int i) const {
   std::call_once(lazy_->loaded[k], [&] {
     const ModelRecord& rec = index_.models()[k];
     if (const auto blob = lazy_->store.get_blob(rec.id, kBlobLocal)) {
-      LocalSignatures l = local_from_blob(lazy_->store, rec, *blob);
-      if (l.size() == models_[k].samples.size()) lazy_->local[k] = std::move(l);  // else re-indexed since load
+      try {
+        LocalSignatures l = LocalSignatures::from_bytes(*blob);
+        if (l.size() == models_[k].samples.size()) lazy_->local[k] = std::move(l);  // else re-indexed since load
+      } catch (const InputError& e) {
+        note_damaged({rec.path, damage_message(lazy_->store, rec, "local signatures", e.what())});
+      }
     }
   });
   return lazy_->local[k];
@@ -181,7 +202,7 @@ int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>&
       bytes += l.memory_bytes();
       segment_shapes(i);
     } catch (const std::exception&) {
-      // A damaged model is left to fail, with its error, when a query uses it.
+      // Defensive: local() and segment_shapes() pass damaged data over themselves.
     }
     if (keep_going && !keep_going(i + 1, size(), bytes)) return i + 1;
   }
@@ -190,35 +211,36 @@ int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>&
 
 SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const SuggestionLibraryOptions& options) {
   // Models missing any of the three blobs are left out of the index (built once, with its
-  // re-ranking graph, over the usable models only).
+  // re-ranking graph, over the usable models only); so are those whose samples or segments
+  // (read here, once) or eagerly read local signatures fail their check.
   std::unordered_set<std::int64_t> unusable;
   for (const char* kind : {kBlobSamples, kBlobLocal, kBlobSegments})
     for (std::int64_t id : store.models_without(kind)) unusable.insert(id);
   int skipped = 0;
+  std::vector<DamagedModel> damaged;
+  std::unordered_map<std::int64_t, SuggestionModel> read;
   LibraryIndex index = LibraryIndex::load(store, [&](const ModelRecord& rec) {
-    const bool keep = !unusable.count(rec.id);
-    skipped += !keep;
-    return keep;
-  });
-  std::vector<SuggestionModel> models;
-  models.reserve(static_cast<std::size_t>(index.size()));
-  for (const ModelRecord& rec : index.models()) {
+    if (unusable.count(rec.id)) {
+      ++skipped;
+      return false;
+    }
     const auto samples = store.get_blob(rec.id, kBlobSamples);
     const auto segs = store.get_blob(rec.id, kBlobSegments);
-    if (!samples || !segs) throw InputError(store.path().string() + ": model " + rec.path + ": data changed while loading");
+    const auto local = options.lazy_local ? std::optional<std::vector<std::uint8_t>>{} : store.get_blob(rec.id, kBlobLocal);
+    if (!samples || !segs || (!options.lazy_local && !local)) {
+      ++skipped;  // removed by another process since the listing
+      return false;
+    }
     SuggestionModel m;
     try {
       m.samples = samples_from_bytes(*samples);
       const SegmentLabels labels = segment_labels_from_bytes(*segs);
       m.face_segment = labels.face_segment;
       m.sample_segment = labels.sample_segment;
+      if (local) m.local = LocalSignatures::from_bytes(*local);
     } catch (const InputError& e) {
-      throw InputError(store.path().string() + ": model " + rec.path + ": damaged data (" + e.what() + ")");
-    }
-    if (!options.lazy_local) {
-      const auto local = store.get_blob(rec.id, kBlobLocal);
-      if (!local) throw InputError(store.path().string() + ": model " + rec.path + ": data changed while loading");
-      m.local = local_from_blob(store, rec, *local);
+      damaged.push_back({rec.path, damage_message(store, rec, "samples, segments or local signatures", e.what())});
+      return false;
     }
     finish_segment_stats(m);
     if (const auto blob = store.get_blob(rec.id, kBlobRemoval)) {
@@ -226,15 +248,20 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
         RemovalSignatures r = RemovalSignatures::from_bytes(*blob);
         if (r.fits(m.sample_segment))  // else stale (`inspire index` remakes it): made again on first use
           m.removal = std::make_shared<const RemovalSignatures>(std::move(r));
-      } catch (const InputError& e) {
-        throw InputError(store.path().string() + ": model " + rec.path + ": damaged removal signatures (" + e.what() +
-                         "; `inspire index` on the library makes them again)");
+      } catch (const InputError&) {
+        // Made again from the samples on first use; `inspire index` stores them anew.
       }
     }
-    models.push_back(std::move(m));
-  }
+    read.emplace(rec.id, std::move(m));
+    return true;
+  });
+  std::vector<SuggestionModel> models;
+  models.reserve(static_cast<std::size_t>(index.size()));
+  for (const ModelRecord& rec : index.models()) models.push_back(std::move(read.at(rec.id)));
   SuggestionLibrary lib(std::move(index), std::move(models));
   lib.skipped_ = skipped;
+  for (const DamagedModel& d : lib.index_.damaged()) lib.note_damaged(d);
+  for (DamagedModel& d : damaged) lib.note_damaged(std::move(d));
   if (options.lazy_local) {
     lib.lazy_ = std::make_unique<Lazy>(Lazy{LibraryStore::open(store.path(), OpenMode::kReadOnly),
                                             std::make_unique<std::once_flag[]>(static_cast<std::size_t>(lib.size())),

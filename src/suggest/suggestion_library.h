@@ -48,8 +48,10 @@ struct SuggestionLibraryOptions {
 class SuggestionLibrary {
  public:
   // Loads every model that has samples, local signatures and segments (models indexed before
-  // segmentation existed are skipped and counted in skipped()). Throws InputError naming the
-  // model when a blob is damaged (for lazily loaded signatures: when local() first reads it).
+  // segmentation existed are skipped and counted in skipped()). A model whose signatures,
+  // samples or segments are damaged is left out and listed in damaged(); damaged removal
+  // signatures are made again on first use; lazily read local signatures found damaged leave
+  // that model without them (local() empty) and list it too. The rest is served.
   static SuggestionLibrary load(const LibraryStore& store, const SuggestionLibraryOptions& options = {});
   // From data in memory (evaluation); models[i] belongs to index.models()[i].
   SuggestionLibrary(LibraryIndex index, std::vector<SuggestionModel> models);
@@ -60,10 +62,14 @@ class SuggestionLibrary {
   const LibraryIndex& index() const { return index_; }
   const SuggestionModel& model(int i) const { return models_[static_cast<std::size_t>(i)]; }
   // The local signatures of model i (read from the store on first use when lazy). Empty when
-  // the model's signatures vanished from the store since load (re-indexed meanwhile).
+  // the model's signatures vanished from the store since load (re-indexed meanwhile) or are
+  // damaged (then listed in damaged()).
   const LocalSignatures& local(int i) const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
+  // Models passed over for damaged data so far (at load, and found since by local()), each
+  // named once. A copy: safe beside queries.
+  std::vector<DamagedModel> damaged() const;
   // Models given without removal signatures (a library file indexed before they existed): each
   // costs about 8 ms on the first query; `inspire index` on the library adds them.
   int without_removal() const { return without_removal_; }
@@ -99,6 +105,9 @@ class SuggestionLibrary {
   std::vector<SuggestionModel> models_;
   int skipped_ = 0;
   int without_removal_ = 0;
+  struct Damage;                  // damaged(): the list and its mutex
+  std::unique_ptr<Damage> damage_;
+  void note_damaged(DamagedModel d) const;
   struct Lazy;                  // the store handle and per-model once flags
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
   struct Removal;                  // removal(): per-model once flags and kept signatures

@@ -1,6 +1,6 @@
 // SuggestionLibrary loaded from a library file: the lazily read local signatures equal the
-// eagerly read ones, give the same suggestions, and a damaged blob is an InputError naming
-// the model, raised when the blob is first needed.
+// eagerly read ones, give the same suggestions, and a model with a damaged blob is passed over
+// and named, the rest served, until `inspire index` makes it again.
 #include "suggest/suggestion_library.h"
 
 #include <gtest/gtest.h>
@@ -102,7 +102,8 @@ TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSugges
   for (std::size_t k = 0; k < a.suggestions.size(); ++k) EXPECT_EQ(a.suggestions[k].id, b.suggestions[k].id);
 }
 
-TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
+// A damaged model is one damaged model: passed over with a message naming it, the rest served.
+TEST(SuggestionLibrary, DamagedLocalSignaturesPassTheModelOverAndNameIt) {
   const fs::path copy = library_copy("damaged.inspire");
   std::int64_t victim = 0;
   std::string victim_path;
@@ -113,28 +114,72 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesNameTheModelWhenFirstRead) {
     ASSERT_TRUE(rw.add_blobs(victim, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}));
   }
   const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
-  try {
-    (void)SuggestionLibrary::load(store, eager());
-    ADD_FAILURE() << "eager load accepted a damaged blob";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("inspire index --force"), std::string::npos) << e.what();  // says how to mend it
-  }
+  auto names_victim = [&](const std::vector<DamagedModel>& d) {
+    return d.size() == 1 && d[0].path == victim_path && d[0].message.find(victim_path) != std::string::npos &&
+           d[0].message.find("inspire index") != std::string::npos;  // says how to mend it
+  };
+  const SuggestionLibrary eagerly = SuggestionLibrary::load(store, eager());  // left out at load
+  EXPECT_EQ(eagerly.size(), 5);
+  EXPECT_TRUE(names_victim(eagerly.damaged()));
+  for (int i = 0; i < eagerly.size(); ++i) EXPECT_NE(eagerly.index().models()[static_cast<std::size_t>(i)].id, victim);
+
   const SuggestionLibrary lazy = SuggestionLibrary::load(store);  // nothing read yet
+  EXPECT_TRUE(lazy.damaged().empty());
   int at = -1;
   for (int i = 0; i < lazy.size(); ++i)
     if (lazy.index().models()[static_cast<std::size_t>(i)].id == victim) at = i;
   ASSERT_GE(at, 0);
-  EXPECT_THROW((void)lazy.local(at), InputError);
-  EXPECT_THROW((void)lazy.local(at), InputError);  // still an error the second time, not a crash
+  EXPECT_TRUE(lazy.local(at).empty());
+  EXPECT_TRUE(lazy.local(at).empty());  // the same the second time, and named once
+  EXPECT_TRUE(names_victim(lazy.damaged()));
   for (int i = 0; i < lazy.size(); ++i)
     if (i != at) {
       EXPECT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
     }
-  // The warm-up passes over the damaged model; a query using it still gets the error.
+  // A page still comes from the rest of the library, the damaged model among its candidates.
   const SuggestionLibrary warmed = SuggestionLibrary::load(store);
   EXPECT_EQ(warmed.warm_up(), warmed.size());
-  EXPECT_THROW((void)warmed.local(at), InputError);
+  EXPECT_TRUE(names_victim(warmed.damaged()));
+  SuggestOptions so;
+  so.models = 6;
+  const SuggestQuery q = prepare_query(analyze_mesh(generate_model("Chair", 7, 2010), AnalyzeOptions{}), so);
+  EXPECT_FALSE(suggest(q, warmed, so).suggestions.empty());
+
+  // `inspire index` makes the model again without --force.
+  const IndexResult r = reindex(copy);
+  EXPECT_EQ(r.failed, 0);
+  EXPECT_EQ(r.upgraded, 1);
+  const LibraryStore mended = LibraryStore::open(copy, OpenMode::kReadOnly);
+  const SuggestionLibrary again = SuggestionLibrary::load(mended, eager());
+  EXPECT_EQ(again.size(), 6);
+  EXPECT_TRUE(again.damaged().empty());
+}
+
+// Damaged samples or signatures leave the model out at load, and the index repairs it.
+TEST(SuggestionLibrary, DamagedSamplesOrSignaturesLeaveTheModelOutUntilReindexed) {
+  for (const char* kind : {kBlobSamples, kBlobD3, kBlobSegments}) {
+    const fs::path copy = library_copy(std::string("damaged_") + kind + ".inspire");
+    std::string victim_path;
+    {
+      LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+      victim_path = rw.models().back().path;
+      ASSERT_TRUE(rw.add_blobs(rw.models().back().id, {{kind, std::vector<std::uint8_t>{9, 9, 9}}}));
+    }
+    {
+      const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+      const SuggestionLibrary lib = SuggestionLibrary::load(store);
+      EXPECT_EQ(lib.size(), 5) << kind;
+      const auto d = lib.damaged();
+      ASSERT_EQ(d.size(), 1u) << kind;
+      EXPECT_EQ(d[0].path, victim_path);
+      EXPECT_NE(d[0].message.find(victim_path), std::string::npos) << d[0].message;
+    }
+    const IndexResult r = reindex(copy);
+    EXPECT_EQ(r.failed, 0) << kind;
+    EXPECT_EQ(r.repaired + r.upgraded, 1) << kind;
+    const LibraryStore mended = LibraryStore::open(copy, OpenMode::kReadOnly);
+    EXPECT_EQ(SuggestionLibrary::load(mended).size(), 6) << kind;
+  }
 }
 
 TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
@@ -274,24 +319,22 @@ TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStor
   EXPECT_EQ(reindex(copy).unchanged, 6);
 }
 
-TEST(SuggestionLibrary, DamagedRemovalSignaturesNameTheModelAtLoad) {
+TEST(SuggestionLibrary, DamagedRemovalSignaturesAreMadeAgainOnFirstUse) {
   const fs::path copy = library_copy("damaged_removal.inspire");
-  std::string victim_path;
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
     const ModelRecord rec = rw.models().back();
-    victim_path = rec.path;
     std::vector<std::uint8_t> blob = *rw.get_blob(rec.id, kBlobRemoval);
     blob.resize(blob.size() / 2);  // truncated
     ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobRemoval, blob}}));
   }
-  const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
-  try {
-    (void)SuggestionLibrary::load(store);
-    ADD_FAILURE() << "load accepted a damaged removal blob";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("removal"), std::string::npos) << e.what();
+  {
+    // Derived data: the model is served, its removal signatures made from its samples.
+    const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+    const SuggestionLibrary lib = SuggestionLibrary::load(store);
+    EXPECT_EQ(lib.size(), 6);
+    EXPECT_EQ(lib.without_removal(), 1);
+    EXPECT_TRUE(lib.damaged().empty());
   }
   // Indexing the library again makes that model's signatures anew (no --force needed), and
   // the library loads.
@@ -359,7 +402,7 @@ TEST(SuggestionLibrary, IndexingRemakesRemovalSignaturesOfAnotherSegmentation) {
 }
 
 TEST(SuggestionLibrary, IndexingRepairsAModelWhoseSegmentsAreDamaged) {
-  // Damaged stored segments: the library does not load (naming the model); indexing runs that
+  // Damaged stored segments: the library loads without the model (naming it); indexing runs that
   // model's library stages again (segments, local and removal signatures, counted as upgraded),
   // leaves the others alone, and the library then loads.
   const fs::path copy = library_copy("damaged_segments.inspire");
@@ -376,11 +419,11 @@ TEST(SuggestionLibrary, IndexingRepairsAModelWhoseSegmentsAreDamaged) {
     ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobSegments, damaged}}));
     other_before = *rw.get_blob(rw.models().back().id, kBlobSegments);
   }
-  try {
-    (void)SuggestionLibrary::load(LibraryStore::open(copy, OpenMode::kReadOnly));
-    ADD_FAILURE() << "load accepted damaged segments";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(victim_path), std::string::npos) << e.what();
+  {
+    const SuggestionLibrary lib = SuggestionLibrary::load(LibraryStore::open(copy, OpenMode::kReadOnly));
+    EXPECT_EQ(lib.size(), 5);
+    ASSERT_EQ(lib.damaged().size(), 1u);
+    EXPECT_NE(lib.damaged()[0].message.find(victim_path), std::string::npos) << lib.damaged()[0].message;
   }
   const IndexResult r = reindex(copy);
   EXPECT_EQ(r.failed, 0);
