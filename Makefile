@@ -8,7 +8,7 @@ APT_PACKAGES := build-essential cmake ninja-build pkg-config zstd \
   libmaxflow-dev libgtest-dev libgmock-dev libbenchmark-dev libosmesa6-dev libstb-dev libcgal-dev \
   chromium
 
-.PHONY: all deps configure build test demo bench data clean web loadtest
+.PHONY: all deps configure build test demo bench data clean web loadtest fuzz fuzz-deps
 
 all: build
 
@@ -67,5 +67,27 @@ demo: build web
 	@echo "demo: starting the tool on the default library; open the URL below (Ctrl-C stops)"
 	$(BUILD)/inspire serve --library $(BUILD)/demo/default.inspire --port $(PORT) --watch $(BUILD)/demo/watch
 
+# Fuzzing (clang's libFuzzer with AddressSanitizer, in a build folder of its own):
+#   make fuzz                              load_mesh, the product's entry point, for 10 minutes
+#   make fuzz FUZZ_TARGET=parse_mesh_fuzz  the parser in process (finds parser crashers)
+#   make fuzz FUZZ_SECONDS=60
+# Starts from tests/fuzz/corpus (every format, and the crashers found so far); new crashers
+# land in $(FUZZ_BUILD)/artifacts (tests/fuzz/corpus_tool.py to-file turns one into a mesh file
+# for tests/fuzz/corpus/crashers).
+FUZZ_BUILD ?= build-fuzz
+FUZZ_TARGET ?= load_mesh_fuzz
+FUZZ_SECONDS ?= 600
+FUZZ_PACKAGES := clang libclang-rt-dev python3
+fuzz-deps:
+	@$(MAKE) --no-print-directory deps APT_PACKAGES="$(FUZZ_PACKAGES)"
+fuzz: build fuzz-deps
+	cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DINSPIRE_FUZZ=ON
+	cmake --build $(FUZZ_BUILD) -j $(JOBS)
+	python3 tests/fuzz/corpus_tool.py to-inputs tests/fuzz/corpus $(FUZZ_BUILD)/corpus-$(FUZZ_TARGET)
+	@mkdir -p $(FUZZ_BUILD)/artifacts
+	INSPIRE_MESH_WORKER=$(abspath $(BUILD))/inspire-mesh-worker ASAN_OPTIONS=detect_leaks=0 \
+	  $(FUZZ_BUILD)/$(FUZZ_TARGET) -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=30 -rss_limit_mb=4096 \
+	  -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/artifacts/ $(FUZZ_BUILD)/corpus-$(FUZZ_TARGET)
+
 clean:
-	rm -rf $(BUILD)
+	rm -rf $(BUILD) $(FUZZ_BUILD)
