@@ -64,7 +64,7 @@ PORT ?= 8080
 demo: build web
 	$(BUILD)/inspire demo --workdir $(BUILD)/demo
 	@mkdir -p $(BUILD)/demo/watch
-	@echo "demo: starting the tool on the default library; open the URL below (Ctrl-C stops)"
+	@echo "demo: starting the tool on the default library; open the URL below, token and all (Ctrl-C stops)"
 	$(BUILD)/inspire serve --library $(BUILD)/demo/default.inspire --port $(PORT) --watch $(BUILD)/demo/watch
 
 # Fuzzing (clang's libFuzzer with AddressSanitizer, in a build folder of its own):

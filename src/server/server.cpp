@@ -19,6 +19,7 @@
 #include "geometry/normalize.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
+#include "server/access_guard.h"
 #include "server/mesh_codec.h"
 #include "server/part_ops.h"
 #include "server/session.h"
@@ -28,6 +29,8 @@
 
 // After Eigen: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
 #include <httplib.h>
+
+#include "server/bounded_http.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -128,6 +131,18 @@ std::string sse(const std::string& event, const json& data) {
   return "event: " + event + "\ndata: " + data.dump() + "\n\n";
 }
 
+// A file in the server's temp folder, removed on every way out of the scope that made it.
+struct TempFile {
+  fs::path path;
+  explicit TempFile(fs::path p) : path(std::move(p)) {}
+  ~TempFile() {
+    std::error_code ec;
+    fs::remove(path, ec);
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+};
+
 Mesh transformed(const Mesh& m, const Eigen::Matrix4f& t) {
   Mesh out = m;
   const Eigen::Matrix3f a = t.topLeftCorner<3, 3>();
@@ -203,7 +218,8 @@ struct Server::Impl {
   fs::path web_root;
   std::vector<std::unique_ptr<Lib>> libs;
   std::unique_ptr<WatchFolder> watch;
-  httplib::Server http;
+  std::unique_ptr<AccessGuard> guard;       // set before serving, then read-only
+  std::unique_ptr<BoundedHttpServer> http;
   std::thread thread;
   std::thread warm_thread;  // ServerOptions::warm_up_mb: library after library, until done, over budget or stopping
   int bound_port = 0;
@@ -367,14 +383,21 @@ struct Server::Impl {
 
   // ---- handlers ----
   void routes();
+  void guard_and_errors();
+  void upload_query(Session& s, const httplib::Request& req);
   void handle_suggestions(const httplib::Request& req, httplib::Response& res);
 };
 
 void Server::Impl::routes() {
-  auto& h = http;
+  auto& h = *http;
 
   h.Get("/api/health", [this](const httplib::Request&, httplib::Response& res) {
-    reply_json(res, 200, {{"ok", true}, {"libraries", libs.size()}, {"watch", watch != nullptr}});
+    std::size_t n;
+    {
+      std::lock_guard lock(sessions_mu);
+      n = sessions.size();
+    }
+    reply_json(res, 200, {{"ok", true}, {"libraries", libs.size()}, {"watch", watch != nullptr}, {"sessions", n}});
   });
 
   h.Get("/api/libraries", [this](const httplib::Request&, httplib::Response& res) {
@@ -430,34 +453,7 @@ void Server::Impl::routes() {
   // Query upload: the file's bytes as the body, its name in ?name= (the extension picks the reader).
   h.Post(R"(/api/sessions/([0-9a-f]{32})/query)", [this](const httplib::Request& req, httplib::Response& res) {
     auto s = session(req.matches[1]);
-    const std::string name = req.get_param_value("name");
-    if (name.empty()) throw HttpError(400, "missing ?name= (the uploaded file's name, e.g. hull.obj)");
-    if (name.size() > 200) throw HttpError(400, "the file name is too long");
-    const std::string ext = lower(fs::path(name).extension().string());
-    static const std::set<std::string> allowed = {".obj", ".fbx", ".glb", ".ply", ".stl", ".off", ".dae", ".3ds"};
-    if (!allowed.count(ext))
-      throw HttpError(415, "'" + name + "' is not a mesh file this tool reads (use OBJ, FBX, GLB, PLY, STL, OFF, DAE or 3DS" +
-                               (ext == ".gltf" ? "; export glTF as a single .glb file" : "") + ")");
-    if (req.body.empty()) throw HttpError(400, "'" + name + "' is empty");
-    const fs::path tmp = tmp_dir / ("upload-" + std::to_string(++counter) + ext);
-    {
-      std::ofstream f(tmp, std::ios::binary);
-      f.write(req.body.data(), static_cast<std::streamsize>(req.body.size()));
-      if (!f) throw HttpError(500, "cannot store the upload on the server");
-    }
-    Mesh m;
-    try {
-      m = load_mesh(tmp).mesh;  // refuses a PLY header without end_header (Assimp would never return)
-    } catch (const InputError& e) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      std::string msg = e.what();
-      for (std::size_t p; (p = msg.find(tmp.string())) != std::string::npos;) msg.replace(p, tmp.string().size(), name);
-      throw HttpError(422, "could not read '" + name + "' as a mesh: " + msg);
-    }
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    set_query(*s, std::move(m), fs::path(name).filename().string(), "upload");
+    upload_query(*s, req);
     std::lock_guard lock(s->mutex);
     reply_json(res, 200, state_json(*s));
   });
@@ -798,6 +794,60 @@ void Server::Impl::routes() {
     if (file->filename() == "index.html") res.set_header("Cache-Control", "no-cache");
     res.set_content(bytes, mime_type_for(*file));
   });
+}
+
+// The uploaded bytes go to a temp file (removed whatever happens) and are read as the file
+// alone (no companion files: an upload opens nothing but itself). A file the parser refuses,
+// or that crashes it (load_mesh runs it in a worker process), is 422 with its message.
+void Server::Impl::upload_query(Session& s, const httplib::Request& req) {
+  const std::string name = req.get_param_value("name");
+  if (name.empty()) throw HttpError(400, "missing ?name= (the uploaded file's name, e.g. hull.obj)");
+  if (name.size() > 200) throw HttpError(400, "the file name is too long");
+  const std::string ext = lower(fs::path(name).extension().string());
+  static const std::set<std::string> allowed = {".obj", ".fbx", ".glb", ".ply", ".stl", ".off", ".dae", ".3ds"};
+  if (!allowed.count(ext))
+    throw HttpError(415, "'" + name + "' is not a mesh file this tool reads (use OBJ, FBX, GLB, PLY, STL, OFF, DAE or 3DS" +
+                             (ext == ".gltf" ? "; export glTF as a single .glb file" : "") + ")");
+  if (req.body.empty()) throw HttpError(400, "'" + name + "' is empty");
+  const TempFile tmp(tmp_dir / ("upload-" + std::to_string(++counter) + ext));
+  {
+    std::ofstream f(tmp.path, std::ios::binary);
+    f.write(req.body.data(), static_cast<std::streamsize>(req.body.size()));
+    if (!f) throw HttpError(500, "cannot store the upload on the server");
+  }
+  LoadMeshOptions lo;
+  lo.companions = CompanionFiles::kNone;
+  Mesh m;
+  try {
+    m = load_mesh(tmp.path, lo).mesh;
+  } catch (const InputError& e) {
+    std::string msg = e.what();
+    const std::string full = tmp.path.string();
+    for (std::size_t p; (p = msg.find(full)) != std::string::npos;) msg.replace(p, full.size(), name);
+    throw HttpError(422, "could not read '" + name + "' as a mesh: " + msg);
+  }
+  set_query(s, std::move(m), fs::path(name).filename().string(), "upload");
+}
+
+// Access (server/access_guard.h) before any route; JSON bodies for every error.
+void Server::Impl::guard_and_errors() {
+  auto& h = *http;
+  h.set_request_guard([this](const httplib::Request& req, httplib::Response& res) {
+    const AccessVerdict v = guard->check(req);
+    if (v.allowed()) return httplib::Server::HandlerResponse::Unhandled;
+    if (v.status == 303) {
+      res.status = 303;
+      res.set_header("Location", v.location);
+      res.set_header("Set-Cookie", v.set_cookie);
+      res.set_header("Cache-Control", "no-store");
+    } else {
+      reply_error(res, v.status, v.message);
+    }
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  // No CORS header anywhere; no framing by other pages; the token in a URL is not passed on.
+  h.set_default_headers({{"Referrer-Policy", "no-referrer"}, {"X-Content-Type-Options", "nosniff"},
+                         {"X-Frame-Options", "DENY"}, {"Content-Security-Policy", "frame-ancestors 'none'"}});
 
   h.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
     try {
@@ -823,6 +873,7 @@ void Server::Impl::routes() {
       msg = req.get_header_value("Content-Type").find("x-www-form-urlencoded") != std::string::npos
                 ? "form-encoded bodies are limited to 8 KB; send the file as application/octet-stream"
                 : "the upload is too large (limit " + std::to_string(o.max_upload_bytes >> 20) + " MB); decimate the mesh or split it";
+    if (res.status == 411) msg = "send the body with a Content-Length (chunked bodies are not read)";
     if (res.status == 400) msg = "malformed request";
     if (res.status == 414) msg = "the request URI is too long";
     reply_error(res, res.status, msg);
@@ -935,6 +986,7 @@ void Server::Impl::handle_suggestions(const httplib::Request& req, httplib::Resp
 Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.o = std::move(options);
+  m.guard = std::make_unique<AccessGuard>(m.o.token);  // checks a given token first
   if (m.o.libraries.empty()) throw InputError("serve: give at least one --library");
   for (const auto& p : m.o.libraries) {
     auto l = std::make_unique<Lib>();
@@ -970,11 +1022,13 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
   m.free_slots = m.o.max_compute > 0 ? m.o.max_compute : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   m.tmp_dir = fs::temp_directory_path() / ("inspire-serve-" + std::to_string(::getpid()) + "-" + random_id().substr(0, 8));
   fs::create_directories(m.tmp_dir);
-  const int threads = std::max(4, m.o.threads);
-  m.http.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
-  m.http.set_payload_max_length(m.o.max_upload_bytes);
-  m.http.set_read_timeout(30, 0);
-  m.http.set_write_timeout(30, 0);
+  fs::permissions(m.tmp_dir, fs::perms::owner_all, fs::perm_options::replace);  // uploads: the user's alone
+  HttpLimits hl;
+  hl.max_connections = std::max(8, m.o.max_connections);
+  hl.head_timeout_s = m.o.head_timeout_s;
+  hl.max_body_bytes = m.o.max_upload_bytes;
+  m.http = std::make_unique<BoundedHttpServer>(hl);
+  m.guard_and_errors();
   m.routes();
 }
 
@@ -987,16 +1041,13 @@ Server::~Server() {
 int Server::start() {
   Impl& m = *impl_;
   if (m.started) return m.bound_port;
-  if (m.o.port == 0) {
-    m.bound_port = m.http.bind_to_any_port(m.o.host);
-  } else {
-    m.bound_port = m.http.bind_to_port(m.o.host, m.o.port) ? m.o.port : -1;
-  }
+  m.bound_port = m.http->bind(m.o.host, m.o.port);
   if (m.bound_port <= 0)
     throw InputError("serve: cannot listen on " + m.o.host + ":" + std::to_string(m.o.port) + " (in use? try --port 0)");
+  m.guard->listen_on(m.o.host, m.bound_port);
   m.started = true;
   m.thread = std::thread([&m] {
-    m.http.listen_after_bind();
+    m.http->listen_after_bind();
     std::lock_guard lock(m.done_mu);
     m.done = true;
     m.done_cv.notify_all();
@@ -1027,7 +1078,7 @@ void Server::stop() {
   if (!m.started) return;
   m.stopping = true;
   if (m.watch) m.watch->stop();
-  m.http.stop();
+  m.http->shutdown();
   if (m.thread.joinable()) m.thread.join();
   if (m.warm_thread.joinable()) m.warm_thread.join();  // stops after the model it is on
   m.started = false;
@@ -1040,6 +1091,10 @@ void Server::wait() {
 }
 
 int Server::port() const { return impl_->bound_port; }
+
+const std::string& Server::token() const { return impl_->guard->token(); }
+
+std::string Server::open_url() const { return impl_->guard->open_url(); }
 
 std::string Server::url() const {
   const std::string host = impl_->o.host == "0.0.0.0" ? "127.0.0.1" : impl_->o.host;

@@ -6,7 +6,10 @@
 //
 // Every bad request gets a 4xx JSON body {"error": "..."}; nothing a client sends stops the
 // server. It serves only its own static folder and the models of the libraries it was given
-// (by id, never by path).
+// (by id, never by path). Only the user's own browser and scripts get in (server/access_guard:
+// a token per launch, traded for an HttpOnly SameSite=Strict cookie; Host and Origin checked),
+// and no client can hold it up (server/bounded_http: timeouts, a connection cap, 413 before
+// the body).
 #pragma once
 
 #include <cstddef>
@@ -23,10 +26,14 @@ struct ServerOptions {
   int port = 8080;                       // 0 = any free port (read it back with Server::port())
   std::filesystem::path web_root;        // the built web UI; empty = <folder of the executable>/web
   std::filesystem::path watch_folder;    // folder whose mesh files the UI can follow (empty = off)
-  std::size_t max_upload_bytes = 64u << 20;  // larger requests get 413 with a JSON message
-  int threads = 48;                      // HTTP worker threads (each open event stream holds one)
+  std::size_t max_upload_bytes = 64u << 20;  // a larger Content-Length gets 413 before its body is read
+  std::string token;                     // the access token (server/access_guard.h); empty = random per launch
+  int max_connections = 128;             // connections at once, one worker thread each, made as needed (each
+                                         // open event stream holds one); beyond it: 503 and closed at once
+  double head_timeout_s = 5;             // a request's line and headers must arrive within this
   int max_compute = 0;                   // suggestion computations at once (0 = hardware threads)
-  int max_sessions = 256;                // beyond this the least recently used session is dropped
+  int max_sessions = 256;                // sessions of the token; beyond it the token's least recently used
+                                         // one is dropped (a request without the token never gets this far)
   int models = 12;                       // default models per page (paper: 12)
   double watch_interval_s = 0.5;         // poll period of the watched folder
   bool quiet = false;                    // no request log on stderr
@@ -45,8 +52,9 @@ struct ServerOptions {
 // themselves, shared caches take their own mutexes).
 class Server {
  public:
-  // Loads the libraries. Throws InputError for a missing, damaged or empty library, a
-  // watch folder that does not exist, or a web root without index.html.
+  // Loads the libraries. Throws InputError for a token that is too short (or has characters
+  // other than [A-Za-z0-9._~-]), a missing, damaged or empty library, a watch folder that
+  // does not exist, or a web root without index.html.
   explicit Server(ServerOptions options);
   ~Server();  // stops
   Server(const Server&) = delete;
@@ -60,7 +68,9 @@ class Server {
   // Blocks until stop() is called from another thread (or the server fails).
   void wait();
   int port() const;
-  std::string url() const;  // http://host:port/
+  std::string url() const;       // http://host:port/
+  const std::string& token() const;
+  std::string open_url() const;  // the URL to open in the browser: http://127.0.0.1:port/?token=...
 
  private:
   struct Impl;

@@ -2,10 +2,7 @@
 // end (upload, streamed suggestions, add, move, glue, mirror, undo / redo, discard, feedback,
 // export that loads back), and every bad input the issue names, each answered with a 4xx JSON
 // error while the server keeps serving.
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <chrono>
 #include <thread>
@@ -22,24 +19,13 @@ using json = nlohmann::json;
 
 namespace {
 
-// Sends `request_line` verbatim (no client-side normalization) and returns status and body.
-std::pair<int, std::string> raw_get(int port, const std::string& target) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_port = htons(static_cast<uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) return {-1, ""};
-  const std::string req = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
-  ::send(fd, req.data(), req.size(), 0);
-  std::string resp;
-  char buf[4096];
-  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) resp.append(buf, static_cast<std::size_t>(n));
-  ::close(fd);
-  int status = -1;
-  if (resp.size() > 12) status = std::atoi(resp.c_str() + 9);
-  const auto p = resp.find("\r\n\r\n");
-  return {status, p == std::string::npos ? "" : resp.substr(p + 4)};
+// Sends a GET of `target` verbatim (no client-side normalization), addressed to the server and
+// with its token, and returns status and body.
+std::pair<int, std::string> raw_get(const TestServer& t, const std::string& target) {
+  const std::string resp = raw_request(t.server->port(), "GET " + target + " HTTP/1.1\r\nHost: " + t.host() +
+                                                             "\r\nAuthorization: Bearer " + t.token +
+                                                             "\r\nConnection: close\r\n\r\n");
+  return {status_of(resp), body_of(resp)};
 }
 
 void expect_json_error(const httplib::Result& r, int status, const std::string& what) {
@@ -97,7 +83,7 @@ TEST(ServerApi, StaticFilesAndTraversal) {
         "/assets/%2e%2e/%2e%2e/secret.txt", "/%252e%252e/secret.txt", "//etc/passwd", "/%2fetc%2fpasswd",
         "/assets/..%5c..%5csecret.txt", "/.%2e/secret.txt", "/etc/passwd", "/index.html%00.js", "/api/../../secret.txt",
         "/api/libraries/..%2f..%2fsecret.txt/models", "/nothing-here.js"}) {
-    const auto [status, body] = raw_get(t.server->port(), target);
+    const auto [status, body] = raw_get(t, target);
     EXPECT_GE(status, 400) << target;
     EXPECT_LT(status, 500) << target;
     EXPECT_EQ(body.find("TOP SECRET"), std::string::npos) << target;
@@ -476,7 +462,8 @@ TEST(ServerApi, PlyWithoutEndHeaderIsRefusedNotHung) {
     auto names_the_problem = [](const httplib::Result& r, const std::string& what) {
       ASSERT_TRUE(r) << what;
       const std::string e = json::parse(r->body, nullptr, false).value("error", "");
-      EXPECT_NE(e.find("end_header"), std::string::npos) << what << ": " << e;
+      // The missing end_header, or (an upper-case magic line) that the file does not start with "ply".
+      EXPECT_TRUE(e.find("end_header") != std::string::npos || e.find("'ply'") != std::string::npos) << what << ": " << e;
       EXPECT_NE(e.find("cut.ply"), std::string::npos) << what << ": " << e;
       EXPECT_EQ(e.find(fs::temp_directory_path().string()), std::string::npos) << what << ": " << e;
     };
@@ -492,4 +479,46 @@ TEST(ServerApi, PlyWithoutEndHeaderIsRefusedNotHung) {
     expect_alive(t);
   }
   fs::remove_all(dir);
+}
+
+// Every upload goes to a temp file in the server's own folder (inspire-serve-<pid>-*): a file
+// the parser refuses is 422 with its message naming the upload, and no upload, refused or
+// read, leaves a file behind.
+TEST(ServerApi, RefusedUploadsAre422AndLeaveNoFileBehind) {
+  ServerOptions o;
+  o.max_upload_bytes = 4u << 20;
+  TestServer t(o);
+  auto& c = *t.client;
+  const std::string s = "/api/sessions/" + t.new_session();
+  const std::pair<std::string, std::string> refused[] = {
+      {"garbage.obj", "this is not a mesh\n"},
+      {"cut.ply", "ply\nformat ascii 1.0\nelement vertex 3\n"},
+      {"short.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                    "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0\n"},
+      {"noise.glb", std::string(5000, '\x07')},
+      {"empty-faces.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"},
+      // The issue's crashers of Assimp (SIGABRT, SIGSEGV): refused, by the reader or by the worker's end.
+      {"half.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                   "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0.5 1 2 3\n"},
+      {"zeros.ply", std::string(2u << 20, '\0')}};
+  for (const auto& [name, body] : refused) {
+    auto r = c.Post((s + "/query?name=" + name).c_str(), body, "application/octet-stream");
+    expect_json_error(r, 422, name);
+    if (r) {
+      const std::string e = json::parse(r->body, nullptr, false).value("error", "");
+      EXPECT_NE(e.find(name), std::string::npos) << e;
+      EXPECT_EQ(e.find("upload-"), std::string::npos) << "the temp file's name must not show: " << e;
+    }
+  }
+  upload_query(t, t.new_session());
+  int folders = 0;
+  const std::string prefix = "inspire-serve-" + std::to_string(::getpid()) + "-";
+  for (const auto& d : fs::directory_iterator(fs::temp_directory_path()))
+    if (d.path().filename().string().rfind(prefix, 0) == 0) {
+      ++folders;
+      EXPECT_TRUE(fs::is_empty(d.path())) << d.path() << " still holds " << fs::directory_iterator(d.path())->path();
+    }
+  EXPECT_EQ(folders, 1);
+  EXPECT_TRUE(json::parse(c.Get(s.c_str())->body)["query"].is_null()) << "a refused file must not change the session";
+  expect_alive(t);
 }

@@ -46,6 +46,7 @@ TEST(ServerLoad, TwentySessionsZeroErrors) {
     threads.emplace_back([&, k] {
       httplib::Client c("127.0.0.1", port);
       c.set_read_timeout(300, 0);
+      c.set_bearer_token_auth(t.token.c_str());
       auto fail = [&](const std::string& m) {
         errors++;
         std::lock_guard lock(mu);

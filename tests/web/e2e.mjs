@@ -2,7 +2,10 @@
 // playwright-core): load a query, wait for suggestions, add one, move it with the gizmo, glue,
 // add a second, discard one and see its replacement, more-like-this, new batch, undo / redo,
 // export (GLB loads back in three.js; OBJ and FBX are checked), an unreadable file, the watched
-// folder, and the banner when the server goes away. Screenshots of each step go to
+// folder, and the banner when the server goes away. Access: the page is opened with the URL the
+// server prints (?token=), which it trades for an HttpOnly SameSite=Strict cookie and leaves the
+// address bar; without it the page says how to get in. Names with markup in them (a library
+// model, a watched file, an upload) show as text and run no script. Screenshots of each step go to
 // $INSPIRE_ARTIFACTS (default <build>/web-artifacts).
 //
 //   node tests/web/e2e.mjs <build dir>
@@ -45,6 +48,14 @@ if (!fs.existsSync(path.join(work, '.indexed'))) {
   execFileSync(exe, ['index', libDir, '--library', lib], { stdio: 'inherit' });
   fs.writeFileSync(path.join(work, '.indexed'), 'ok\n');
 }
+// A library model whose file name is markup (a chair, so the airplane query's pages stay as they were).
+const MARKUP = '<img src=x onerror=window.__xss=1>';
+const chairDir = path.join(libDir, 'Chair');
+const markupModel = path.join(chairDir, `${MARKUP}.off`);
+if (!fs.existsSync(markupModel)) {
+  fs.copyFileSync(path.join(chairDir, fs.readdirSync(chairDir).filter((f) => f.endsWith('.off')).sort()[0]), markupModel);
+  execFileSync(exe, ['index', libDir, '--library', lib], { stdio: 'inherit' });
+}
 
 // ---- the query: a library airplane with its wings cut off, as OBJ
 function readOff(file) {
@@ -80,6 +91,9 @@ const watchDir = path.join(work, 'watched');
 fs.rmSync(watchDir, { recursive: true, force: true });
 fs.mkdirSync(watchDir);
 writeObj(path.join(watchDir, 'hull.obj'), off, (k) => labels[k] !== 'wing' && labels[k] !== 'tail');
+writeObj(path.join(watchDir, `${MARKUP}.obj`), off, () => true);
+const markupQuery = path.join(work, `${MARKUP}.obj`);
+writeObj(markupQuery, off, (k) => labels[k] !== 'wing');
 
 // ---- the server
 const server = spawn(exe, ['serve', '--library', lib, '--port', '0', '--web', webRoot, '--watch', watchDir],
@@ -96,6 +110,8 @@ const url = await new Promise((resolve, reject) => {
   server.on('exit', (c) => reject(new Error(`server exited with ${c}: ${serverOut}`)));
 });
 log(`server at ${url}`);
+if (!/\?token=[0-9a-f]{32}$/.test(url)) throw new Error(`the printed URL carries no token: ${url}`);
+const baseUrl = url.replace(/\?token=.*$/, '');
 
 const browser = await chromium.launch({
   executablePath: chromiumPath,
@@ -122,8 +138,23 @@ try {
   const batches = () => ui(() => window.__inspire.app.batch.done);
   const parts = () => ui(() => window.__inspire.state.parts);
 
+  // 0. without the token the page loads but the API does not: the banner says how to get in
+  const stranger = await browser.newContext();
+  const sp = await stranger.newPage();
+  await sp.goto(baseUrl);
+  await sp.waitForFunction(() => window.__inspire && window.__inspire.ready, null, { timeout: 30000 });
+  const noToken = await sp.textContent('#banner-text');
+  check(/access token/.test(noToken) && /\?token=/.test(noToken), `without the token the page says how to get in: "${noToken}"`);
+  await stranger.close();
+
   await page.goto(url);
   await page.waitForFunction(() => window.__inspire && window.__inspire.ready, null, { timeout: 30000 });
+  check(!page.url().includes('token='), `the token left the address bar (${page.url()})`);
+  const cookies = await context.cookies();
+  const tc = cookies.find((c) => c.name.startsWith('inspire_token_'));
+  check(tc && tc.httpOnly && tc.sameSite === 'Strict', `the token is an HttpOnly SameSite=Strict cookie (${JSON.stringify(tc && { httpOnly: tc.httpOnly, sameSite: tc.sameSite })})`);
+  check(!(await ui(() => document.cookie)).includes(tc.value), 'page scripts cannot read the token');
+  check(await page.isHidden('#banner'), 'no error banner with the token');
   check(await page.isVisible('#shortcuts'), 'keyboard shortcuts are shown');
   check((await page.textContent('#shortcuts')).includes('undo'), 'shortcut list names undo');
   check(await ui(() => !!document.querySelector('#viewport canvas').getContext), 'WebGL canvas present');
@@ -267,6 +298,23 @@ try {
   await waitBatch(b2);
   check(true, 'saving the watched file reloaded the query and produced a new batch');
   await snap('watched-file-reloaded');
+
+  // 12b. names with markup show as text and run no script: the watched file, the library model, an upload
+  const watchNames = await ui(() => [...document.querySelectorAll('#watch-select option')].map((o) => o.textContent));
+  check(watchNames.includes(`${MARKUP}.obj`), 'a watched file named with markup is listed as text');
+  await page.click('.tab[data-tab="library"]');
+  await page.fill('#lib-filter', 'onerror');
+  const libText = await page.textContent('#lib-models');
+  check(libText.includes(`${MARKUP}.off`) && (await page.locator('#lib-models img').count()) === 0, `a library model named with markup shows as text: "${libText.trim()}"`);
+  await page.fill('#lib-filter', '');
+  await page.click('.tab[data-tab="suggestions"]');
+  b = await batches();
+  await page.setInputFiles('#file-input', markupQuery);
+  await waitBatch(b);
+  check((await page.textContent('#status')).includes(`${MARKUP}.obj`) && (await page.locator('#status img, #cards img').count()) === 0,
+    'an upload named with markup shows as text');
+  check(await ui(() => window.__xss === undefined), 'no markup from a name ran as script');
+  await snap('names-with-markup');
 
   // 13. the server goes away: a clear banner
   server.kill('SIGTERM');

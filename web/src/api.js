@@ -7,12 +7,17 @@ export class ApiError extends Error {
 }
 
 export const SERVER_GONE = 'Cannot reach the Inspire server. Is `inspire serve` still running? Restart it and reload the page.';
+// The API answers 401 until the page has the launch's token (the URL `inspire serve` prints
+// carries it; the server trades it for an HttpOnly cookie that fetch and EventSource send).
+export const NO_TOKEN = 'This page has no access token for the Inspire server (each launch makes a new one). ' +
+  'Open the URL that `inspire serve` printed (it ends in ?token=...).';
 
 async function request(method, url, { json, body, headers = {} } = {}) {
   let res;
   try {
     res = await fetch(url, {
       method,
+      credentials: 'same-origin',
       headers: json !== undefined ? { 'Content-Type': 'application/json', ...headers } : headers,
       body: json !== undefined ? JSON.stringify(json) : body,
     });
@@ -22,6 +27,7 @@ async function request(method, url, { json, body, headers = {} } = {}) {
   if (!res.ok) {
     let msg = `${res.status} ${res.statusText}`;
     try { const j = await res.json(); if (j.error) msg = j.error; } catch (_) { /* not JSON */ }
+    if (res.status === 401) msg = NO_TOKEN;
     throw new ApiError(msg, res.status);
   }
   return res;

@@ -1,11 +1,24 @@
 // The Inspire web UI: query in, suggestion cards streamed in model by model, a mock-up built
 // from the suggestions, exported to the artist's modeling package.
+// File names, class names, library names and server messages come from files anyone may have
+// made: they go into the page as text (textContent, el()), never as markup (innerHTML).
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
-import { api, ApiError, SERVER_GONE, decodeMesh, subGeometry } from './api.js';
+import { api, ApiError, SERVER_GONE, NO_TOKEN, decodeMesh, subGeometry } from './api.js';
 import { Viewer, Thumbnailer } from './viewer.js';
 
 const $ = (sel) => document.querySelector(sel);
+// An element with attributes and children (strings become text nodes, never markup).
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === 'dataset') Object.assign(e.dataset, v);
+    else if (k in e) e[k] = v;
+    else e.setAttribute(k, v);
+  }
+  e.append(...children.map((c) => (c instanceof Node ? c : String(c))));
+  return e;
+}
 const viewer = new Viewer($('#viewport'));
 const thumbs = new Thumbnailer();
 
@@ -61,6 +74,7 @@ let serverGone = false;
 setInterval(async () => {
   try {
     const r = await fetch('api/health', { cache: 'no-store' });
+    if (r.status === 401) { if (!app.errors.includes(NO_TOKEN)) showError(NO_TOKEN); return; }
     if (!r.ok) throw new Error();
     if (serverGone) { serverGone = false; clearError(); }
   } catch (_) {
@@ -159,7 +173,7 @@ function sourceGeometry(library, modelId) {
 function clearCards() {
   app.cards.clear();
   app.order = [];
-  $('#cards').innerHTML = '';
+  $('#cards').replaceChildren();
 }
 
 function container(library) {
@@ -172,7 +186,7 @@ function container(library) {
     col = document.createElement('div');
     col.className = 'libcol';
     col.dataset.lib = library;
-    col.innerHTML = `<h4>${library}</h4>`;
+    col.append(el('h4', {}, library));
     cards.appendChild(col);
   }
   return col;
@@ -183,14 +197,17 @@ function makeCard(s, before = null) {
   el.className = 'card';
   el.dataset.key = s.key;
   el.dataset.modelRank = s.model_rank;
+  // Static markup only; the names from the library go in as text below.
   el.innerHTML = `<canvas title="Add this part to the mock-up"></canvas>
-    <div class="meta"><span><b class="num"></b> ${s.class} · ${s.model_name}</span><span>model ${s.model_rank} · ${(s.share * 100).toFixed(0)}%</span></div>
+    <div class="meta"><span><b class="num"></b> <span class="what"></span></span><span class="rank"></span></div>
     <div class="actions">
       <button class="btn add" title="Add to the mock-up (number key)">Add</button>
       <button class="btn more" title="More like this">More like this</button>
       <button class="btn fewer" title="Fewer like this">Fewer</button>
       <button class="btn discard" title="Discard: replace with a suggestion from the next lower-ranked model">✕</button>
     </div>`;
+  el.querySelector('.what').textContent = `${s.class} · ${s.model_name}`;
+  el.querySelector('.rank').textContent = `model ${s.model_rank} · ${(s.share * 100).toFixed(0)}%`;
   el.querySelector('canvas').onclick = () => addSuggestion(s);
   el.querySelector('.add').onclick = () => addSuggestion(s);
   el.querySelector('.more').onclick = () => feedback(s, 'more');
@@ -381,12 +398,12 @@ async function showLibrary(name) {
 function renderLibrary() {
   const f = $('#lib-filter').value.toLowerCase();
   const ul = $('#lib-models');
-  ul.innerHTML = '';
+  ul.replaceChildren();
   for (const m of libModels) {
     if (f && !`${m.class} ${m.name}`.toLowerCase().includes(f)) continue;
     const li = document.createElement('li');
     li.dataset.model = m.id;
-    li.innerHTML = `<b>${m.class}</b> ${m.name} <span>${m.faces} faces</span>`;
+    li.append(el('b', {}, m.class), ` ${m.name} `, el('span', {}, `${m.faces} faces`));
     li.title = 'Use this model as the query';
     li.onclick = () => useLibraryModel(m.library, m.id);
     ul.appendChild(li);
@@ -405,7 +422,8 @@ async function initWatch() {
   sel.hidden = false;
   const fill = (files) => {
     const cur = sel.value;
-    sel.innerHTML = `<option value="">Follow a file in ${w.folder}/…</option>` + files.map((f) => `<option>${f.name}</option>`).join('');
+    sel.replaceChildren(el('option', { value: '' }, `Follow a file in ${w.folder}/…`),
+      ...files.map((f) => el('option', { value: f.name }, f.name)));
     sel.value = files.some((f) => f.name === cur) ? cur : '';
   };
   fill(w.files);
@@ -475,8 +493,8 @@ async function start() {
   const toggles = $('#library-toggles');
   for (const l of app.libraries) {
     app.selectedLibs.add(l.name);
-    const lab = document.createElement('label');
-    lab.innerHTML = `<input type="checkbox" checked data-lib="${l.name}"> ${l.name} (<span data-warm="${l.name}">${l.models}</span>)`;
+    const lab = el('label', {}, el('input', { type: 'checkbox', checked: true, dataset: { lib: l.name } }),
+      ` ${l.name} (`, el('span', { dataset: { warm: l.name } }, `${l.models}`), ')');
     lab.querySelector('input').onchange = (e) => { if (e.target.checked) app.selectedLibs.add(l.name); else app.selectedLibs.delete(l.name); };
     toggles.appendChild(lab);
     const o = document.createElement('option');
