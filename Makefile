@@ -71,9 +71,10 @@ demo: build web
 #   make fuzz                              load_mesh, the product's entry point, for 10 minutes
 #   make fuzz FUZZ_TARGET=parse_mesh_fuzz  the parser in process (finds parser crashers)
 #   make fuzz FUZZ_SECONDS=60
-# Starts from tests/fuzz/corpus (every format, and the crashers found so far); new crashers
-# land in $(FUZZ_BUILD)/artifacts (tests/fuzz/corpus_tool.py to-file turns one into a mesh file
-# for tests/fuzz/corpus/crashers).
+# Starts from tests/fuzz/corpus (every format, and the crashers found so far). A crash of the
+# target lands in $(FUZZ_BUILD)/artifacts (tests/fuzz/corpus_tool.py to-file turns it into a
+# mesh file); inputs that crashed the parser worker (refused cleanly) are kept as mesh files in
+# $(FUZZ_BUILD)/parser-crashers, to add to tests/fuzz/corpus/crashers.
 FUZZ_BUILD ?= build-fuzz
 FUZZ_TARGET ?= load_mesh_fuzz
 FUZZ_SECONDS ?= 600
@@ -85,7 +86,8 @@ fuzz: build fuzz-deps
 	cmake --build $(FUZZ_BUILD) -j $(JOBS)
 	python3 tests/fuzz/corpus_tool.py to-inputs tests/fuzz/corpus $(FUZZ_BUILD)/corpus-$(FUZZ_TARGET)
 	@mkdir -p $(FUZZ_BUILD)/artifacts
-	INSPIRE_MESH_WORKER=$(abspath $(BUILD))/inspire-mesh-worker ASAN_OPTIONS=detect_leaks=0 \
+	INSPIRE_MESH_WORKER=$(abspath $(BUILD))/inspire-mesh-worker INSPIRE_FUZZ_CRASHERS=$(abspath $(FUZZ_BUILD))/parser-crashers \
+	  ASAN_OPTIONS=detect_leaks=0 \
 	  $(FUZZ_BUILD)/$(FUZZ_TARGET) -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=30 -rss_limit_mb=4096 \
 	  -print_final_stats=1 -artifact_prefix=$(FUZZ_BUILD)/artifacts/ $(FUZZ_BUILD)/corpus-$(FUZZ_TARGET)
 

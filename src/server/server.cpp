@@ -405,7 +405,10 @@ void Server::Impl::routes() {
     for (const auto& l : libs) {
       std::map<std::string, int> classes;
       for (const auto& r : l->sugg->index().models()) classes[r.class_name]++;
+      json damaged = json::array();  // models passed over for damaged data, at load or since
+      for (const DamagedModel& d : l->sugg->damaged()) damaged.push_back({{"path", d.path}, {"message", d.message}});
       a.push_back({{"name", l->name}, {"models", l->sugg->size()}, {"skipped", l->sugg->skipped()}, {"classes", classes},
+                   {"damaged", damaged},
                    {"warm", {{"done", l->warmed.load()}, {"total", l->sugg->size()}, {"active", l->warming.load()}}}});
     }
     reply_json(res, 200, {{"libraries", a}, {"models_per_page", o.models}});
@@ -993,6 +996,7 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
     l->path = p;
     LibraryStore store = LibraryStore::open(p, OpenMode::kReadOnly);
     l->sugg = std::make_unique<SuggestionLibrary>(SuggestionLibrary::load(store));
+    for (const DamagedModel& d : l->sugg->damaged()) std::fprintf(stderr, "serve: warning: %s\n", d.message.c_str());
     if (l->sugg->size() == 0)
       throw InputError(p.string() + ": no model has segments and local signatures yet; run `inspire index` on it again");
     if (auto n = store.meta_get("samples")) l->analyze.sampling.count = std::stoi(*n);

@@ -384,7 +384,45 @@ TEST(ServerApi, WarmUpPassesOverADamagedModel) {
     }
     EXPECT_EQ(w["done"], 12) << w.dump();
     EXPECT_FALSE(w["active"].get<bool>()) << w.dump();
+    // The warm-up found it damaged: named in the library's list, and pages still come.
+    const json damaged = t.json_of(t.client->Get("/api/libraries"))["libraries"][0]["damaged"];
+    ASSERT_EQ(damaged.size(), 1u) << damaged.dump();
+    EXPECT_NE(damaged[0]["message"].get<std::string>().find("damaged local signatures"), std::string::npos);
+    const std::string sid = t.new_session();
+    upload_query(t, sid, "Chair", 2, "leg");
+    const auto ev = stream(t, sid);
+    ASSERT_FALSE(ev.empty());
+    EXPECT_EQ(ev.back().first, "done");
     expect_alive(t);
+  }
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(copy.string() + suffix);
+}
+
+// A model whose signature is damaged no longer refuses the whole library: the server starts
+// without it, names it, and serves the rest.
+TEST(ServerApi, ADamagedSignatureLeavesOneModelOut) {
+  const fs::path copy = fs::temp_directory_path() / ("inspire-d3-damaged-" + std::to_string(::getpid()) + ".inspire");
+  fs::copy_file(server_test_library(), copy, fs::copy_options::overwrite_existing);
+  std::string victim;
+  {
+    LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+    victim = rw.models().back().path;
+    ASSERT_TRUE(rw.add_blobs(rw.models().back().id, {{kBlobD3, std::vector<std::uint8_t>{7, 7, 7}}}));
+  }
+  {
+    ServerOptions o;
+    o.libraries = {copy};
+    o.warm_up_mb = 0;
+    TestServer t(o);
+    const json lib = t.json_of(t.client->Get("/api/libraries"))["libraries"][0];
+    EXPECT_EQ(lib["models"], 11);
+    ASSERT_EQ(lib["damaged"].size(), 1u);
+    EXPECT_EQ(lib["damaged"][0]["path"], victim);
+    const std::string sid = t.new_session();
+    upload_query(t, sid, "Chair", 2, "leg");
+    const auto ev = stream(t, sid);
+    ASSERT_FALSE(ev.empty());
+    EXPECT_EQ(ev.back().first, "done");
   }
   for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(copy.string() + suffix);
 }
