@@ -1,5 +1,6 @@
 #include "io/parse_mesh.h"
 
+#include <assimp/BaseImporter.h>
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -7,10 +8,16 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <string_view>
 #include <system_error>
 
 #include "core/error.h"
+#include "io/companion_io.h"
+#include "io/header_checks.h"
+#include "io/off_reader.h"
+#include "io/ply_reader.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -75,65 +82,128 @@ bool is_mesh_file(const fs::path& path) {
   return std::any_of(std::begin(kExt), std::end(kExt), [&](const char* k) { return e == k; });
 }
 
-LoadMeshResult parse_mesh_file(const fs::path& path, const LoadMeshOptions& options) {
-  const std::string where = path.string() + ": ";
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(where + "no such file");
-  if (fs::is_directory(path, ec)) throw InputError(where + "is a directory, not a mesh file");
-  const auto size = fs::file_size(path, ec);
-  if (ec) throw InputError(where + "cannot read (" + ec.message() + ")");
-  if (size == 0) throw InputError(where + "empty file");
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) throw InputError(where + "cannot open for reading");
-    // Assimp 5.2's PLY reader never returns on a file that starts like PLY (its magic check
-    // takes "ply" in any case) but whose header has no "end_header" (an endless seek loop; seen
-    // with Debian's Assimp), so such files are refused before they reach it, whatever their
-    // extension. The only copy of this guard: the server relies on it too.
-    std::string head(65536, '\0');
-    probe.read(head.data(), static_cast<std::streamsize>(head.size()));
-    head.resize(static_cast<std::size_t>(probe.gcount()));
-    if (lower(head.substr(0, 3)) == "ply" && head.find("end_header") == std::string::npos)
-      throw InputError(where + "truncated PLY header (no end_header)");
-  }
+namespace {
 
+constexpr std::size_t kHeadBytes = 65536;
+
+// PLY and OFF go to our readers by extension or by content, whatever the extension: Assimp's
+// PLY reader misreads binary data after end_header and crashes on malformed files, its OFF
+// reader clamps out-of-range indices and silently drops faces of more than nine corners.
+bool is_ply(const std::string& ext, std::string_view head) {
+  return ext == "ply" || lower(std::string(head.substr(0, 3))) == "ply";
+}
+
+bool is_off(const std::string& ext, std::string_view head) { return ext == "off" || starts_like_off(head); }
+
+std::string read_whole(const fs::path& path, std::uint64_t size) {
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  std::ifstream in(path, std::ios::binary);
+  in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!in || in.gcount() != static_cast<std::streamsize>(bytes.size())) throw InputError("cannot read the whole file");
+  return bytes;
+}
+
+// One node for the whole file, named as the Assimp path named it.
+LoadMeshResult single_node(TriangleMesh g, const std::string& ext, const std::string& node) {
+  LoadMeshResult r;
+  r.format = ext;
+  r.dropped_faces = g.dropped_faces;
+  r.mesh.V = std::move(g.V);
+  r.mesh.F = std::move(g.F);
+  r.mesh.nodes = {node};
+  r.mesh.face_node.assign(static_cast<std::size_t>(r.mesh.F.rows()), 0);
+  return r;
+}
+
+LoadMeshResult parse_with_assimp(const fs::path& path, const std::string& ext, const LoadMeshOptions& options) {
   LoadMeshResult result;
-  result.format = lower_ext(path);
+  result.format = ext;
   Assimp::Importer importer;
+  // Assimp's own PLY and OFF readers never run, not even on a file whose extension no reader
+  // claims and whose content they would take.
+  for (const char* ext_of_ours : {"ply", "off"}) {
+    if (Assimp::BaseImporter* ours = importer.GetImporter(ext_of_ours)) {
+      importer.UnregisterLoader(ours);
+      delete ours;  // unregistered, the importer no longer owns it
+    }
+  }
+  auto* io = new CompanionIOSystem(path, options.companions);
+  importer.SetIOHandler(io);  // the importer owns it; `io` stays valid while `importer` lives
+  // When the file asked for something it may not open, the first such refusal is the message
+  // (Assimp's own words follow in parentheses): a failed import is then most likely its result.
+  const auto failure = [&](const std::string& what, const std::string& detail) {
+    if (io->refusals().empty()) return InputError(detail.empty() ? what : what + " (" + detail + ")");
+    return InputError(io->refusals().front() + " (" + (detail.empty() ? what : detail) + ")");
+  };
   // Keep lines and points out of the triangle list; they are counted as dropped.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   // ValidateDataStructure runs before the other steps: it turns an importer's inconsistent output
-  // (e.g. the OFF importer on a truncated file) into an error instead of an ai_assert abort
-  // in Triangulate.
+  // (e.g. an out-of-range index) into an error instead of an ai_assert abort in Triangulate.
   unsigned flags = aiProcess_ValidateDataStructure | aiProcess_Triangulate | aiProcess_SortByPType;
   if (options.join_identical_vertices) flags |= aiProcess_JoinIdenticalVertices;
   const aiScene* scene = importer.ReadFile(path.string(), flags);
   if (!scene || !scene->mRootNode) {
     std::string why = importer.GetErrorString();
     if (why.empty()) why = "unrecognized or corrupt file";
-    throw InputError(where + "not a readable mesh (" + why + ")");
+    throw failure("not a readable mesh", why);
   }
-  if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) throw InputError(where + "incomplete or truncated scene");
+  if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) throw failure("incomplete or truncated scene", "");
 
   Flattener flat{scene, result.mesh, options.max_faces, 0, {}, {}};
-  try {
-    flat.visit(scene->mRootNode, aiMatrix4x4());
-  } catch (const InputError& e) {
-    throw InputError(where + e.what());
-  }
+  flat.visit(scene->mRootNode, aiMatrix4x4());
   result.dropped_faces = flat.dropped;
-  if (flat.faces.empty()) throw InputError(where + "mesh has no triangle faces");
+  if (flat.faces.empty()) throw failure("mesh has no triangle faces", "");
 
   Mesh& m = result.mesh;
   m.V.resize(static_cast<Eigen::Index>(flat.verts.size()), 3);
-  for (size_t i = 0; i < flat.verts.size(); ++i) {
-    const Vec3& p = flat.verts[i];
-    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
-      throw InputError(where + "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
-    m.V.row(static_cast<Eigen::Index>(i)) = p;
-  }
+  for (size_t i = 0; i < flat.verts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = flat.verts[i];
   m.F.resize(static_cast<Eigen::Index>(flat.faces.size()), 3);
   for (size_t i = 0; i < flat.faces.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = flat.faces[i];
+  return result;
+}
+
+}  // namespace
+
+LoadMeshResult parse_mesh_file(const fs::path& path, const LoadMeshOptions& options) {
+  const std::string where = path.string() + ": ";
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (!fs::exists(st)) throw InputError(where + "no such file");
+  if (fs::is_directory(st)) throw InputError(where + "is a directory, not a mesh file");
+  if (!fs::is_regular_file(st)) throw InputError(where + "is not a regular file (a device, fifo or socket)");
+  const auto size = fs::file_size(path, ec);
+  if (ec) throw InputError(where + "cannot read (" + ec.message() + ")");
+  if (size == 0) throw InputError(where + "empty file");
+
+  std::string head(static_cast<std::size_t>(std::min<std::uintmax_t>(size, kHeadBytes)), '\0');
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw InputError(where + "cannot open for reading");
+    probe.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(probe.gcount()));
+  }
+  const std::string ext = lower_ext(path);
+  LoadMeshResult result;
+  try {
+    if (is_ply(ext, head)) {
+      // Assimp's PLY root node has no name; the flattening named it node0.
+      result = single_node(parse_ply(read_whole(path, size), PlyReadOptions{options.join_identical_vertices, options.max_faces}),
+                           ext, "node0");
+    } else if (is_off(ext, head)) {
+      result = single_node(parse_off(read_whole(path, size), OffReadOptions{options.join_identical_vertices, options.max_faces}),
+                           ext, "<OFFRoot>");
+    } else {
+      check_mesh_header(ext, head, size);
+      result = parse_with_assimp(path, ext, options);
+    }
+  } catch (const InputError& e) {
+    throw InputError(where + e.what());
+  }
+  const MatX3f& V = result.mesh.V;
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    if (!V.row(i).allFinite())
+      throw InputError(where + "vertex " + std::to_string(i) + " has a NaN or infinite coordinate");
+  if (result.mesh.F.rows() == 0) throw InputError(where + "mesh has no triangle faces");
   return result;
 }
 
