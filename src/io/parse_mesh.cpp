@@ -192,6 +192,10 @@ LoadMeshResult parse_mesh_file(const fs::path& path, const LoadMeshOptions& opti
     } else if (is_off(ext, head)) {
       result = single_node(parse_off(read_whole(path, size), OffReadOptions{options.join_identical_vertices, options.max_faces}),
                            ext, "<OFFRoot>");
+    } else if (!is_mesh_file(path)) {
+      // Assimp reads dozens more formats; only those Inspire is meant for reach it.
+      throw InputError("not a mesh format Inspire reads ('." + ext +
+                       "'; it reads OBJ, FBX, glTF/GLB, PLY, STL, OFF, DAE and 3DS)");
     } else {
       check_mesh_header(ext, head, size);
       result = parse_with_assimp(path, ext, options);
