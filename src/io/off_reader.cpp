@@ -145,7 +145,7 @@ bool starts_like_off(std::string_view head) {
   return keyword(next_token(rest)).ok;
 }
 
-TriangleMesh parse_off(std::string_view bytes, const OffReadOptions& options) {
+TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options) {
   Lines lines(bytes);
   HeaderWords words{lines, {}};
   std::string_view w = words.next();

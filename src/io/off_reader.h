@@ -13,17 +13,12 @@
 
 namespace inspire {
 
-struct OffReadOptions {
-  bool weld = true;                  // as build_triangle_mesh (io/polygon_soup.h)
-  long long max_faces = 20'000'000;  // more triangles than this is an error
-};
-
 // Parses the whole content of an OFF file. Throws InputError with a one-line message naming the
 // problem (not the file; the caller adds it) for: a missing or malformed header, binary OFF,
 // counts the data cannot hold, a vertex or face line with too few values or a value that is not
 // a number, an index out of range, a NaN or infinite coordinate, data after the last face, and
 // more than max_faces triangles. Reentrant; the bytes are only read.
-TriangleMesh parse_off(std::string_view bytes, const OffReadOptions& options = {});
+TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options = {});
 
 // True when `head`, the start of a file, begins (after comments and blank space) with an OFF
 // keyword such as "OFF", "COFF" or "NOFF".

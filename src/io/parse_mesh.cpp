@@ -187,10 +187,10 @@ LoadMeshResult parse_mesh_file(const fs::path& path, const LoadMeshOptions& opti
   try {
     if (is_ply(ext, head)) {
       // Assimp's PLY root node has no name; the flattening named it node0.
-      result = single_node(parse_ply(read_whole(path, size), PlyReadOptions{options.join_identical_vertices, options.max_faces}),
+      result = single_node(parse_ply(read_whole(path, size), SoupReadOptions{options.join_identical_vertices, options.max_faces}),
                            ext, "node0");
     } else if (is_off(ext, head)) {
-      result = single_node(parse_off(read_whole(path, size), OffReadOptions{options.join_identical_vertices, options.max_faces}),
+      result = single_node(parse_off(read_whole(path, size), SoupReadOptions{options.join_identical_vertices, options.max_faces}),
                            ext, "<OFFRoot>");
     } else if (!is_mesh_file(path)) {
       // Assimp reads dozens more formats; only those Inspire is meant for reach it.

@@ -435,7 +435,7 @@ void read_ascii(const Header& h, std::string_view bytes, int vertex_el, std::vec
 
 }  // namespace
 
-TriangleMesh parse_ply(std::string_view bytes, const PlyReadOptions& options) {
+TriangleMesh parse_ply(std::string_view bytes, const SoupReadOptions& options) {
   Header h = parse_header(bytes);
   const auto [vertex_el, face_el] = assign_roles(h);
   check_counts_fit(h, bytes.size() - h.data_begin);

@@ -13,17 +13,12 @@
 
 namespace inspire {
 
-struct PlyReadOptions {
-  bool weld = true;  // as build_triangle_mesh (io/polygon_soup.h)
-  long long max_faces = 20'000'000;  // more triangles than this is an error
-};
-
 // Parses the whole content of a PLY file. Throws InputError with a one-line message naming the
 // problem (not the file; the caller adds it) for: a missing or malformed header, an unknown
 // type or keyword, no vertex element with x, y and z, no face element with an integer index
 // list, counts the data cannot hold, negative or non-integer list counts, truncated data, data
 // left after the last element, an index out of range, a NaN or infinite coordinate, and more
 // than max_faces triangles. Reentrant; the bytes are only read.
-TriangleMesh parse_ply(std::string_view bytes, const PlyReadOptions& options = {});
+TriangleMesh parse_ply(std::string_view bytes, const SoupReadOptions& options = {});
 
 }  // namespace inspire

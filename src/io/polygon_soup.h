@@ -11,6 +11,12 @@
 
 namespace inspire {
 
+// Options of our readers (parse_ply, parse_off).
+struct SoupReadOptions {
+  bool weld = true;                  // as build_triangle_mesh below
+  long long max_faces = 20'000'000;  // more triangles than this is an error
+};
+
 struct TriangleMesh {
   MatX3f V;               // vertices (see build_triangle_mesh)
   MatX3i F;               // triangles in file order; a polygon becomes a fan around its first corner

@@ -29,7 +29,7 @@ void put(std::string& s, T v, bool big_endian) {
 
 float float_bits(std::uint32_t bits) { return std::bit_cast<float>(bits); }
 
-std::string error_of(const std::string& bytes, const PlyReadOptions& o = {}) {
+std::string error_of(const std::string& bytes, const SoupReadOptions& o = {}) {
   try {
     parse_ply(bytes, o);
   } catch (const InputError& e) {
@@ -70,7 +70,7 @@ TEST(PlyReader, BinaryWhoseFirstDataByteIsWhitespaceReadsWhatWasWritten) {
       std::vector<float> coords;
       const std::string bytes = tetra_binary(big, b, coords);
       ASSERT_EQ(static_cast<unsigned char>(bytes[bytes.find("end_header\n") + 11]), b);
-      PlyReadOptions keep;
+      SoupReadOptions keep;
       keep.weld = false;
       const TriangleMesh g = parse_ply(bytes, keep);
       ASSERT_EQ(g.V.rows(), 4);
@@ -162,7 +162,7 @@ TEST(PlyReader, BinaryOfEveryScalarTypeSkipsWhatItDoesNotUse) {
     put<std::uint8_t>(s, 2, big);
     put<std::int32_t>(s, 0, big);
     put<std::int32_t>(s, 1, big);
-    PlyReadOptions keep;
+    SoupReadOptions keep;
     keep.weld = false;
     const TriangleMesh g = parse_ply(s, keep);
     ASSERT_EQ(g.V.rows(), 3);
@@ -182,13 +182,13 @@ TEST(PlyReader, PolygonsBecomeFansInFileOrderAndShortFacesAreDropped) {
       "element face 4\nproperty list uchar int vertex_indices\nend_header\n"
       "0 0 0\n1 0 0\n1 1 0\n0 1 0\n2 0 0\n2 1 0\n"
       "4 0 1 2 3\n2 0 1\n5 1 4 5 2 3\n3 0 2 3\n";
-  const TriangleMesh g = parse_ply(ply, PlyReadOptions{false, 100});
+  const TriangleMesh g = parse_ply(ply, SoupReadOptions{false, 100});
   ASSERT_EQ(g.F.rows(), 2 + 3 + 1);
   EXPECT_EQ(g.dropped_faces, 1);
   const int want[6][3] = {{0, 1, 2}, {0, 2, 3}, {1, 4, 5}, {1, 5, 2}, {1, 2, 3}, {0, 2, 3}};
   for (int f = 0; f < 6; ++f)
     for (int k = 0; k < 3; ++k) EXPECT_EQ(g.F(f, k), want[f][k]) << "face " << f;
-  EXPECT_NE(error_of(ply, PlyReadOptions{false, 5}).find("more than 5 faces"), std::string::npos);
+  EXPECT_NE(error_of(ply, SoupReadOptions{false, 5}).find("more than 5 faces"), std::string::npos);
 }
 
 TEST(PlyReader, WeldJoinsEqualCoordinatesAndDropsUnusedVertices) {
@@ -200,7 +200,7 @@ TEST(PlyReader, WeldJoinsEqualCoordinatesAndDropsUnusedVertices) {
   EXPECT_EQ(w.V.rows(), 3);
   EXPECT_EQ(w.F(1, 1), w.F(0, 1));
   EXPECT_EQ(w.F(1, 2), w.F(0, 2));
-  PlyReadOptions keep;
+  SoupReadOptions keep;
   keep.weld = false;
   EXPECT_EQ(parse_ply(ply, keep).V.rows(), 6);
 }
