@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <utility>
 
 #include "cli/subcommands.h"
 #include "core/error.h"
@@ -25,11 +26,14 @@ namespace {
 struct Segmented {
   Mesh mesh;
   SegmentationResult seg;
+  int up_axis = -1, up_sign = 1;  // LoadMeshResult's
 };
 
 Segmented segment_file(const std::string& path) {
   Segmented s;
-  s.mesh = load_mesh(path).mesh;
+  LoadMeshResult lr = load_mesh(path);
+  s.mesh = std::move(lr.mesh);
+  s.up_axis = lr.up_axis, s.up_sign = lr.up_sign;
   AnalyzeOptions ao;
   ShapeAnalysis a = analyze_mesh(s.mesh, ao);
   s.seg = segment_mesh(a.mesh, a.samples, ao.segmentation);
@@ -86,7 +90,16 @@ struct RenderArgs {
   std::string mesh, out;
   bool segments = false;
   int size = 512;
+  std::string up = "auto";  // auto | x | y | z | -x | -y | -z
 };
+
+// The views' up direction: the file's own (LoadMeshResult::up_axis: glTF is +Y, FBX says it)
+// unless --up names one; +Y when neither does (OBJ, STL, PLY, OFF, 3DS say nothing).
+std::pair<int, int> render_up(const std::string& up, int file_axis, int file_sign) {
+  if (up == "auto") return file_axis >= 0 ? std::pair{file_axis, file_sign} : std::pair{1, 1};
+  const bool neg = up[0] == '-';
+  return {up.back() - 'x', neg ? -1 : 1};
+}
 
 int run_render(const RenderArgs& a) {
   RenderOptions ro;
@@ -98,12 +111,23 @@ int run_render(const RenderArgs& a) {
     s = segment_file(a.mesh);
     item.face_colors = face_colors_from_labels(s.seg.face_segment);
   } else {
-    s.mesh = load_mesh(a.mesh).mesh;
+    LoadMeshResult lr = load_mesh(a.mesh);
+    s.mesh = std::move(lr.mesh);
+    s.up_axis = lr.up_axis, s.up_sign = lr.up_sign;
+  }
+  const auto [axis, sign] = render_up(a.up, s.up_axis, s.up_sign);
+  ro.up_axis = axis;
+  if (sign < 0) {
+    // Down is up: half a turn about the next axis puts the model's up end on +axis.
+    const int about = (axis + 1) % 3;
+    for (int k = 0; k < 3; ++k)
+      if (k != about) item.transform(k, k) = -1;
   }
   item.mesh = &s.mesh;
   OffscreenRenderer renderer;
   write_png(renderer.render({item}, ro), a.out);
-  std::printf("wrote %s\n", a.out.c_str());
+  std::printf("wrote %s (up: %s%c%s)\n", a.out.c_str(), sign < 0 ? "-" : "+", static_cast<char>('X' + axis),
+              a.up == "auto" && s.up_axis < 0 ? ", assumed: the file does not say; --up sets it" : "");
   return 0;
 }
 
@@ -123,6 +147,10 @@ void register_segment_commands(CLI::App& app, Action& action) {
   ren->add_option("--out,-o", ra->out, "PNG file")->required();
   ren->add_flag("--segments", ra->segments, "Colour the segments");
   ren->add_option("--size", ra->size, "Pixels per view")->check(CLI::Range(64, 4096));
+  ren->add_option("--up", ra->up,
+                  "Which axis is up for the front / side / top views: auto (the file's own: glTF is +Y, FBX "
+                  "says; +Y for OBJ, STL, PLY, OFF, 3DS, which do not), x, y, z, -x, -y or -z")
+      ->check(CLI::IsMember({"auto", "x", "y", "z", "-x", "-y", "-z"}));
   ren->callback([&action, ra] { action = [ra] { return run_render(*ra); }; });
 }
 

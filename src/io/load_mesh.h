@@ -31,6 +31,13 @@ struct LoadMeshResult {
   Mesh mesh;                 // faces in file order for single-mesh formats (OFF, PLY, STL)
   std::string format;        // lower-case extension without the dot, e.g. "obj"
   int dropped_faces = 0;     // non-triangle primitives (points, lines) that were skipped
+  // The file's up axis, as far as the file says: 0 = X, 1 = Y, 2 = Z; -1 = the format does not
+  // say (OBJ, STL, PLY, OFF, 3DS). glTF/GLB is +Y by its specification; FBX carries it in its
+  // global settings (Assimp's "UpAxis" / "UpAxisSign" scene metadata; Y when absent); Assimp
+  // turns a Z_UP or X_UP COLLADA file into Y-up while reading it, so DAE is +Y. Coordinates are
+  // never rotated by the loader: this only tells a viewer which way is up.
+  int up_axis = -1;
+  int up_sign = 1;           // +1 or -1: which end of up_axis is up (FBX UpAxisSign)
 };
 
 // Loads `path`, applies every node's transform, and returns one triangle list in which

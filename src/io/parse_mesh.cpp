@@ -12,6 +12,7 @@
 #include <fstream>
 #include <string_view>
 #include <system_error>
+#include <vector>
 
 #include "core/error.h"
 #include "io/companion_io.h"
@@ -43,6 +44,41 @@ struct Flattener {
   std::vector<Eigen::Vector3i> faces;
   std::vector<Vec3> verts;
 
+  // A node's transform to the scene root (the product of its own and its ancestors').
+  static aiMatrix4x4 global_transform(const aiNode* node) {
+    aiMatrix4x4 g;
+    for (const aiNode* n = node; n; n = n->mParent) g = n->mTransformation * g;
+    return g;
+  }
+
+  // A skinned mesh's vertices as the scene shows them: each vertex blended over its bones,
+  // sum of weight * (bone node's global transform * bone offset (inverse bind matrix)) * v,
+  // weights normalized. glTF ignores a skinned mesh node's own transform (so do we); a rigid
+  // mesh parented to a bone node (a pistol in a hand) follows that node's global transform
+  // in visit(), so both agree only when the skin is applied. Empty for a mesh without bones,
+  // or when a bone names no node (then the mesh is placed by its node's transform as before).
+  // A vertex no bone weighs keeps its mesh node's transform `node_xf`.
+  std::vector<aiVector3D> skin(const aiMesh* m, const aiMatrix4x4& node_xf) const {
+    if (!m->HasBones()) return {};
+    std::vector<aiVector3D> sum(m->mNumVertices, aiVector3D(0, 0, 0));
+    std::vector<float> weight(m->mNumVertices, 0.0f);
+    for (unsigned b = 0; b < m->mNumBones; ++b) {
+      const aiBone* bone = m->mBones[b];
+      const aiNode* joint = scene->mRootNode->FindNode(bone->mName);
+      if (!joint) return {};
+      const aiMatrix4x4 bm = global_transform(joint) * bone->mOffsetMatrix;
+      for (unsigned w = 0; w < bone->mNumWeights; ++w) {
+        const aiVertexWeight& vw = bone->mWeights[w];
+        if (vw.mVertexId >= m->mNumVertices || !(vw.mWeight > 0)) continue;
+        sum[vw.mVertexId] += (bm * m->mVertices[vw.mVertexId]) * vw.mWeight;
+        weight[vw.mVertexId] += vw.mWeight;
+      }
+    }
+    for (unsigned v = 0; v < m->mNumVertices; ++v)
+      sum[v] = weight[v] > 0 ? sum[v] / weight[v] : node_xf * m->mVertices[v];
+    return sum;
+  }
+
   void visit(const aiNode* node, const aiMatrix4x4& parent) {
     const aiMatrix4x4 xf = parent * node->mTransformation;
     if (node->mNumMeshes > 0) {
@@ -52,8 +88,9 @@ struct Flattener {
       for (unsigned k = 0; k < node->mNumMeshes; ++k) {
         const aiMesh* m = scene->mMeshes[node->mMeshes[k]];
         const int base = static_cast<int>(verts.size());
+        const std::vector<aiVector3D> skinned = skin(m, xf);
         for (unsigned v = 0; v < m->mNumVertices; ++v) {
-          aiVector3D p = xf * m->mVertices[v];
+          const aiVector3D p = skinned.empty() ? xf * m->mVertices[v] : skinned[v];
           verts.emplace_back(p.x, p.y, p.z);
         }
         for (unsigned f = 0; f < m->mNumFaces; ++f) {
@@ -115,6 +152,17 @@ LoadMeshResult single_node(TriangleMesh g, const std::string& ext, const std::st
   return r;
 }
 
+// LoadMeshResult::up_axis from the format and the scene's metadata.
+void up_axis_of(const aiScene* scene, const std::string& ext, LoadMeshResult& r) {
+  if (ext == "gltf" || ext == "glb" || ext == "dae") r.up_axis = 1;
+  if (ext == "fbx") r.up_axis = 1;  // FBX's default when its global settings do not say
+  if (!scene->mMetaData || ext == "gltf" || ext == "glb" || ext == "dae") return;
+  std::int32_t axis = -1, sign = 1;
+  if (!scene->mMetaData->Get("UpAxis", axis) || axis < 0 || axis > 2) return;
+  r.up_axis = axis;
+  if (scene->mMetaData->Get("UpAxisSign", sign)) r.up_sign = sign < 0 ? -1 : 1;
+}
+
 LoadMeshResult parse_with_assimp(const fs::path& path, const std::string& ext, const LoadMeshOptions& options) {
   LoadMeshResult result;
   result.format = ext;
@@ -149,6 +197,7 @@ LoadMeshResult parse_with_assimp(const fs::path& path, const std::string& ext, c
   }
   if (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) throw failure("incomplete or truncated scene", "");
 
+  up_axis_of(scene, ext, result);
   Flattener flat{scene, result.mesh, options.max_faces, 0, {}, {}};
   flat.visit(scene->mRootNode, aiMatrix4x4());
   result.dropped_faces = flat.dropped;

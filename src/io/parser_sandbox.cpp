@@ -146,6 +146,8 @@ std::string encode_result(const LoadMeshResult& r) {
   w.pod(std::uint8_t{0});
   w.str(r.format);
   w.pod(static_cast<std::int32_t>(r.dropped_faces));
+  w.pod(static_cast<std::int8_t>(r.up_axis));
+  w.pod(static_cast<std::int8_t>(r.up_sign));
   const Mesh& m = r.mesh;
   w.pod(static_cast<std::uint64_t>(m.V.rows()));
   w.bytes(m.V.data(), sizeof(float) * 3 * static_cast<std::size_t>(m.V.rows()));
@@ -178,6 +180,8 @@ std::optional<LoadMeshResult> decode_result(const std::string& buf) {
     LoadMeshResult out;
     out.format = r.str();
     out.dropped_faces = r.pod<std::int32_t>();
+    out.up_axis = r.pod<std::int8_t>();
+    out.up_sign = r.pod<std::int8_t>();
     Mesh& m = out.mesh;
     const auto nv = r.pod<std::uint64_t>();
     r.need(nv * 12);
@@ -193,7 +197,7 @@ std::optional<LoadMeshResult> decode_result(const std::string& buf) {
     r.bytes(m.face_node.data(), nn * 4);
     const auto names = r.pod<std::uint32_t>();
     for (std::uint32_t i = 0; i < names && r.at < buf.size(); ++i) m.nodes.push_back(r.str());
-    const bool ok = m.face_node.size() == nf && m.nodes.size() == names && r.at == buf.size() &&
+    const bool ok = out.up_axis >= -1 && out.up_axis <= 2 && (out.up_sign == 1 || out.up_sign == -1) && m.face_node.size() == nf && m.nodes.size() == names && r.at == buf.size() &&
                     (nf == 0 || (m.F.minCoeff() >= 0 && static_cast<std::uint64_t>(m.F.maxCoeff()) < nv)) &&
                     std::all_of(m.face_node.begin(), m.face_node.end(),
                                 [&](int n) { return n >= 0 && static_cast<std::uint32_t>(n) < names; });

@@ -194,3 +194,124 @@ TEST(ParseMesh, EveryOffOfTheLabeledLibraryKeepsItsFaceCount) {
   }
   EXPECT_GE(files, 300);
 }
+
+namespace {
+
+std::string base64(const std::string& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  for (std::size_t i = 0; i < in.size(); i += 3) {
+    const std::uint32_t n = (static_cast<std::uint8_t>(in[i]) << 16) |
+                            (i + 1 < in.size() ? static_cast<std::uint8_t>(in[i + 1]) << 8 : 0) |
+                            (i + 2 < in.size() ? static_cast<std::uint8_t>(in[i + 2]) : 0);
+    out += k[(n >> 18) & 63];
+    out += k[(n >> 12) & 63];
+    out += i + 1 < in.size() ? k[(n >> 6) & 63] : '=';
+    out += i + 2 < in.size() ? k[n & 63] : '=';
+  }
+  return out;
+}
+
+template <class T>
+void put_all(std::string& s, std::initializer_list<T> values) {
+  for (T v : values) s.append(reinterpret_cast<const char*>(&v), sizeof v);
+}
+
+// A rigged character in miniature, as the astronauts of ultimate_space_pack are made: a body
+// triangle skinned to a "Hand" joint, modelled with the joint at x = 2 (inverse bind matrix:
+// translate -2), and the joint now posed at x = 5; a "Pistol" triangle is a rigid child of the
+// hand node, 1 above it. Shown as a viewer shows it, the body sits 3 further along x than its
+// stored vertices, and the pistol at the hand, (5, 1, 0) + its vertices.
+std::string skinned_gltf() {
+  std::string bin;
+  put_all<float>(bin, {2, 0, 0, 2.5f, 0, 0, 2, 0.5f, 0});           // 0: body positions (36 bytes)
+  put_all<std::uint8_t>(bin, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0});  // 36: joints (12)
+  put_all<float>(bin, {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0});         // 48: weights (48)
+  put_all<float>(bin, {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, -2, 0, 0, 1});  // 96: inverse bind (64)
+  put_all<float>(bin, {0, 0, 0, 0.1f, 0, 0, 0, 0, 0.1f});           // 160: pistol positions (36)
+  return R"({"asset": {"version": "2.0"},
+  "buffers": [{"byteLength": )" + std::to_string(bin.size()) + R"(, "uri": "data:application/octet-stream;base64,)" +
+         base64(bin) + R"("}],
+  "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 12},
+                  {"buffer": 0, "byteOffset": 48, "byteLength": 48}, {"buffer": 0, "byteOffset": 96, "byteLength": 64},
+                  {"buffer": 0, "byteOffset": 160, "byteLength": 36}],
+  "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [2, 0, 0], "max": [2.5, 0.5, 0]},
+                {"bufferView": 1, "componentType": 5121, "count": 3, "type": "VEC4"},
+                {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC4"},
+                {"bufferView": 3, "componentType": 5126, "count": 1, "type": "MAT4"},
+                {"bufferView": 4, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0, 0, 0], "max": [0.1, 0, 0.1]}],
+  "meshes": [{"name": "BodyMesh", "primitives": [{"attributes": {"POSITION": 0, "JOINTS_0": 1, "WEIGHTS_0": 2}}]},
+             {"name": "PistolMesh", "primitives": [{"attributes": {"POSITION": 4}}]}],
+  "skins": [{"joints": [2], "inverseBindMatrices": 3}],
+  "nodes": [{"name": "Body", "mesh": 0, "skin": 0}, {"name": "Root", "children": [2]},
+            {"name": "Hand", "translation": [5, 0, 0], "children": [3]},
+            {"name": "Pistol", "translation": [0, 1, 0], "mesh": 1}],
+  "scenes": [{"nodes": [0, 1]}], "scene": 0})";
+}
+
+// The faces of node `name` (their vertices, de-duplicated by index).
+std::vector<Vec3> vertices_of_node(const Mesh& m, const std::string& name) {
+  const auto it = std::find(m.nodes.begin(), m.nodes.end(), name);
+  if (it == m.nodes.end()) return {};
+  const int node = static_cast<int>(it - m.nodes.begin());
+  std::vector<int> ids;
+  for (int f = 0; f < m.num_faces(); ++f)
+    if (m.face_node[static_cast<std::size_t>(f)] == node)
+      for (int k = 0; k < 3; ++k) ids.push_back(m.F(f, k));
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  std::vector<Vec3> out;
+  for (int i : ids) out.push_back(m.V.row(i).transpose());
+  return out;
+}
+
+bool has_point(const std::vector<Vec3>& pts, const Vec3& p) {
+  return std::any_of(pts.begin(), pts.end(), [&](const Vec3& q) { return (q - p).norm() < 1e-4f; });
+}
+
+}  // namespace
+
+// The astronauts' floating pistol: their body is a skinned mesh whose stored vertices are the
+// bind (T) pose, while the pistol hangs from the posed hand bone. The skin must be applied.
+TEST(ParseMesh, SkinnedMeshIsPosedByItsJointsAndRigidChildrenFollowTheirBone) {
+  const LoadMeshResult r = parse_mesh_file(temp_file("rigged.gltf", skinned_gltf()), in_process());
+  const std::vector<Vec3> body = vertices_of_node(r.mesh, "Body");
+  const std::vector<Vec3> pistol = vertices_of_node(r.mesh, "Pistol");
+  ASSERT_EQ(body.size(), 3u);
+  ASSERT_EQ(pistol.size(), 3u);
+  for (const Vec3& p : {Vec3(5, 0, 0), Vec3(5.5f, 0, 0), Vec3(5, 0.5f, 0)}) EXPECT_TRUE(has_point(body, p)) << p.transpose();
+  for (const Vec3& p : {Vec3(5, 1, 0), Vec3(5.1f, 1, 0), Vec3(5, 1, 0.1f)}) EXPECT_TRUE(has_point(pistol, p)) << p.transpose();
+  EXPECT_EQ(r.up_axis, 1);  // glTF: +Y by the specification
+}
+
+// A minimal ASCII FBX (7.4) box of 1 x 2 x 4 along x, y, z whose global settings say Z is up.
+std::string z_up_fbx() {
+  std::string v, idx;
+  for (int k = 0; k < 8; ++k)
+    v += (k ? "," : "") + std::to_string(k & 1 ? 1 : 0) + "," + std::to_string(k & 2 ? 2 : 0) + "," + std::to_string(k & 4 ? 4 : 0);
+  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  for (int q = 0; q < 6; ++q)
+    for (int c = 0; c < 4; ++c) idx += (q || c ? "," : "") + std::to_string(c == 3 ? -quads[q][c] - 1 : quads[q][c]);
+  return "; FBX 7.4.0 project file\nFBXHeaderExtension:  {\n\tFBXHeaderVersion: 1003\n\tFBXVersion: 7400\n}\n"
+         "GlobalSettings:  {\n\tVersion: 1000\n\tProperties70:  {\n"
+         "\t\tP: \"UpAxis\", \"int\", \"Integer\", \"\",2\n\t\tP: \"UpAxisSign\", \"int\", \"Integer\", \"\",1\n"
+         "\t\tP: \"FrontAxis\", \"int\", \"Integer\", \"\",1\n\t\tP: \"FrontAxisSign\", \"int\", \"Integer\", \"\",-1\n"
+         "\t\tP: \"CoordAxis\", \"int\", \"Integer\", \"\",0\n\t\tP: \"CoordAxisSign\", \"int\", \"Integer\", \"\",1\n"
+         "\t\tP: \"UnitScaleFactor\", \"double\", \"Number\", \"\",1\n\t}\n}\n"
+         "Objects:  {\n\tGeometry: 1000, \"Geometry::box\", \"Mesh\" {\n\t\tVertices: *24 {\n\t\t\ta: " + v +
+         "\n\t\t}\n\t\tPolygonVertexIndex: *24 {\n\t\t\ta: " + idx +
+         "\n\t\t}\n\t}\n\tModel: 2000, \"Model::box\", \"Mesh\" {\n\t\tVersion: 232\n\t}\n}\n"
+         "Connections:  {\n\tC: \"OO\",1000,2000\n\tC: \"OO\",2000,0\n}\n";
+}
+
+TEST(ParseMesh, UpAxisComesFromTheFormatOrItsMetadata) {
+  const LoadMeshResult fbx = parse_mesh_file(temp_file("z_up.fbx", z_up_fbx()), in_process());
+  EXPECT_EQ(fbx.mesh.num_faces(), 12);
+  EXPECT_EQ(fbx.up_axis, 2);
+  EXPECT_EQ(fbx.up_sign, 1);
+  std::string y_up = z_up_fbx();
+  y_up.replace(y_up.find("\"UpAxis\", \"int\", \"Integer\", \"\",2"), 32, "\"UpAxis\", \"int\", \"Integer\", \"\",1");
+  EXPECT_EQ(parse_mesh_file(temp_file("y_up.fbx", y_up), in_process()).up_axis, 1);
+  // OBJ says nothing about its up axis.
+  EXPECT_EQ(parse_mesh_file(temp_file("tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), in_process()).up_axis, -1);
+}

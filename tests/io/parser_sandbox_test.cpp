@@ -66,6 +66,15 @@ TEST(ParserSandbox, WorkerGivesTheSameMeshAsTheParserInProcess) {
   EXPECT_EQ(b.mesh.F, a.mesh.F);
   EXPECT_EQ(b.mesh.face_node, a.mesh.face_node);
   EXPECT_EQ(b.mesh.nodes, a.mesh.nodes);
+  EXPECT_EQ(b.up_axis, -1);  // OBJ does not say
+}
+
+TEST(ParserSandbox, TheUpAxisCrossesFromTheWorker) {
+  const fs::path gltf = write_file("tri.gltf", R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAA"}],"bufferViews":[{"buffer":0,"byteLength":36}],"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],"nodes":[{"name":"tri","mesh":0}],"scenes":[{"nodes":[0]}],"scene":0})");
+  const LoadMeshResult r = load_mesh(gltf);
+  EXPECT_EQ(r.mesh.num_faces(), 1);
+  EXPECT_EQ(r.up_axis, 1);  // glTF: +Y
+  EXPECT_EQ(r.up_sign, 1);
 }
 
 TEST(ParserSandbox, WorkersAreReusedAndServeThreadsAtOnce) {
@@ -129,6 +138,8 @@ TEST(ParserSandbox, AGarbledAnswerIsRefused) {
   put(std::uint32_t{3});
   answer += "obj";
   put(std::int32_t{0});
+  put(std::int8_t{-1});   // up axis: unknown
+  put(std::int8_t{1});    // up sign
   put(std::uint64_t{0});  // vertices
   put(std::uint64_t{1});  // faces
   for (int k = 0; k < 3; ++k) put(std::int32_t{5});
