@@ -14,6 +14,7 @@
 #include "assembly/suggestion_part.h"
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 #include "io/load_mesh.h"
 #include "library/store.h"
 
@@ -114,7 +115,7 @@ int run_assemble(const AssembleArgs& a) {
     if (p.placed_automatically && !p.placement.confident)
       std::fprintf(stderr, "inspire: warning: %s: %s\n", p.name.c_str(), p.placement.message.c_str());
   if (a.json) {
-    std::cout << out.dump(2) << "\n";
+    std::cout << json_text(out, 2) << "\n";
   } else {
     for (const auto& j : list) {
       std::printf("%-24s %-9s", j["node"].get<std::string>().c_str(), j["placement"].get<std::string>().c_str());

@@ -9,6 +9,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 
 namespace inspire {
 
@@ -34,7 +35,7 @@ int run_cli(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "inspire: error: %s (see inspire --help)\n", e.what());
+    std::fprintf(stderr, "inspire: error: %s (see inspire --help)\n", printable(e.what()).c_str());
     return 2;
   }
   try {
@@ -44,10 +45,10 @@ int run_cli(int argc, char** argv) {
     }
     return action();
   } catch (const InputError& e) {
-    std::fprintf(stderr, "inspire: error: %s\n", e.what());
+    std::fprintf(stderr, "inspire: error: %s\n", printable(e.what()).c_str());
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "inspire: error: internal error: %s\n", e.what());
+    std::fprintf(stderr, "inspire: error: internal error: %s\n", printable(e.what()).c_str());
     return 3;
   }
 }

@@ -9,6 +9,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 #include "core/progress.h"
 #include "eval/correspondence_eval.h"
 #include "eval/retrieval_eval.h"
@@ -39,13 +40,13 @@ struct EvalArgs {
 
 void print(const nlohmann::json& j, bool as_json) {
   if (as_json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << json_text(j, 2) << "\n";
     return;
   }
   for (const auto& [k, v] : j.items())
-    if (!v.is_object()) std::cout << k << ": " << v.dump() << "\n";
+    if (!v.is_object()) std::cout << k << ": " << json_text(v) << "\n";
   for (const auto& [k, v] : j.items())
-    if (v.is_object()) std::cout << k << ": " << v.dump() << "\n";
+    if (v.is_object()) std::cout << k << ": " << json_text(v) << "\n";
 }
 
 // A progress bar whose total is known only once the work has started.

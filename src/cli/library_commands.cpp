@@ -10,6 +10,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 #include "core/progress.h"
 #include "library/indexer.h"
 #include "library/library_index.h"
@@ -44,8 +45,8 @@ int run_index(const IndexArgs& a) {
     // One line per file that cannot be used as it happens; the run goes on. Files refused by an
     // earlier run are listed in the summary only.
     if (e.earlier) return;
-    std::fprintf(stderr, "%sinspire: skipped %s: %s\n", stderr_is_terminal() ? "\r\033[K" : "", e.path.c_str(),
-                 e.message.c_str());
+    std::fprintf(stderr, "%sinspire: skipped %s: %s\n", stderr_is_terminal() ? "\r\033[K" : "", printable(e.path).c_str(),
+                 printable(e.message).c_str());
   });
   bar.finish();
   if (a.json) {
@@ -56,7 +57,7 @@ int run_index(const IndexArgs& a) {
                         {"failed", r.failed}, {"upgraded", r.upgraded}, {"repaired", r.repaired},
                         {"refused_before", r.refused_before}, {"refused", refused}, {"seconds", r.seconds},
                         {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"library", a.library}};
-    std::cout << j.dump(2) << "\n";
+    std::cout << json_text(j, 2) << "\n";
   } else {
     std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d upgraded, %d repaired, %d failed, "
                 "%d refused before in %.1f s (%.3f s per model per core)\n",
@@ -64,7 +65,7 @@ int run_index(const IndexArgs& a) {
                 r.refused_before, r.seconds, r.cpu_seconds_per_model);
     if (!r.errors.empty()) std::printf("files not in the library:\n");
     for (const IndexFileError& e : r.errors)
-      std::printf("  %s: %s%s\n", e.path.c_str(), e.message.c_str(),
+      std::printf("  %s: %s%s\n", printable(e.path).c_str(), printable(e.message).c_str(),
                   e.earlier ? " (refused by an earlier run and unchanged; --retry-failed tries again)" : "");
   }
   // Partial success is success; nothing usable at all is a failure.
@@ -105,7 +106,7 @@ int run_search(const SearchArgs& a) {
     }
     nlohmann::json j = {{"query", a.mesh}, {"lambda", a.lambda}, {"results", hits}, {"scan_ms", r.scan_ms},
                         {"library_models", index.size()}};
-    std::cout << j.dump(2) << "\n";
+    std::cout << json_text(j, 2) << "\n";
   } else {
     std::printf("%-5s %-9s %-10s %-12s %s\n", "rank", "relevance", "similarity", "class", "path");
     for (std::size_t k = 0; k < r.hits.size(); ++k) {
@@ -124,7 +125,7 @@ int run_search(const SearchArgs& a) {
 bool stderr_is_terminal() { return isatty(fileno(stderr)) != 0; }
 
 void warn_damaged(const std::vector<DamagedModel>& damaged) {
-  for (const DamagedModel& d : damaged) std::fprintf(stderr, "warning: %s\n", d.message.c_str());
+  for (const DamagedModel& d : damaged) std::fprintf(stderr, "warning: %s\n", printable(d.message).c_str());
 }
 
 void register_library_commands(CLI::App& app, Action& action) {

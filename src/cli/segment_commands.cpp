@@ -9,6 +9,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
 #include "library/analyze.h"
@@ -75,7 +76,7 @@ int run_segment(const SegmentArgs& a) {
                       {"seconds", s.seg.timings.total}};
   if (!a.out.empty()) j["out"] = a.out;
   if (a.json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << json_text(j, 2) << "\n";
   } else {
     std::printf("%d segments (%s symmetry plane) in %.2f s\n", s.seg.num_segments,
                 s.seg.symmetry.found ? "with a" : "no", s.seg.timings.total);

@@ -9,6 +9,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "core/printable.h"
 #include "geometry/normalize.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
@@ -123,12 +124,12 @@ int run_suggest(const SuggestArgs& a) {
   if (!a.out.empty()) {
     std::FILE* f = std::fopen((fs::path(a.out) / "suggestions.json").c_str(), "w");
     if (!f) throw InputError(a.out + ": cannot write suggestions.json");
-    const std::string text = manifest.dump(2) + "\n";
+    const std::string text = json_text(manifest, 2) + "\n";
     std::fwrite(text.data(), 1, text.size(), f);
     std::fclose(f);
   }
   if (a.json) {
-    std::cout << manifest.dump(2) << "\n";
+    std::cout << json_text(manifest, 2) << "\n";
   } else if (r.suggestions.empty()) {
     std::printf("no suggestions: %s\n", r.reason.c_str());
   } else {

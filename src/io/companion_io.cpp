@@ -9,10 +9,14 @@
 #include <system_error>
 #include <utility>
 
+#include "core/printable.h"
+
 namespace inspire {
 namespace fs = std::filesystem;
 
 namespace {
+
+std::string quoted_ref(const std::string& s) { return quoted_piece(s, 200); }
 
 // A read-only Assimp stream over an open FILE, which it closes.
 class FileStream : public Assimp::IOStream {
@@ -45,15 +49,6 @@ class FileStream : public Assimp::IOStream {
   std::FILE* f_;
 };
 
-std::string quoted(const std::string& s) {
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < 200; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += c < 0x20 || c == 0x7f ? '?' : static_cast<char>(c);
-  }
-  if (s.size() > 200) out += "...";
-  return out + "'";
-}
 
 // True when `p` lies strictly inside `folder` (both canonical).
 bool inside(const fs::path& p, const fs::path& folder) {
@@ -94,7 +89,7 @@ CompanionIOSystem::Verdict CompanionIOSystem::judge_request(const std::string& r
   const bool prefixed = !folder_prefix_.empty() && request.compare(0, folder_prefix_.size(), folder_prefix_) == 0;
   const std::string ref = prefixed ? request.substr(folder_prefix_.size()) : request;
   if (policy_ == CompanionFiles::kNone) {
-    refuse("refers to another file " + quoted(ref) + ", and this file may open only itself; refused");
+    refuse("refers to another file " + quoted_ref(ref) + ", and this file may open only itself; refused");
     return Verdict::kRefused;
   }
   if (ref.empty()) return Verdict::kMissing;
@@ -104,24 +99,24 @@ CompanionIOSystem::Verdict CompanionIOSystem::judge_request(const std::string& r
     if (prefixed)
       for (const std::string& earlier : recent_)
         if (earlier != request && earlier.find(ref) != std::string::npos) return Verdict::kMissing;
-    refuse("refers to the absolute path " + quoted(ref) + " outside its folder; refused");
+    refuse("refers to the absolute path " + quoted_ref(ref) + " outside its folder; refused");
     return Verdict::kRefused;
   }
   for (const fs::path& part : fs::path(ref)) {
     if (part == "..") {
-      refuse("refers to " + quoted(ref) + " outside its folder; refused");
+      refuse("refers to " + quoted_ref(ref) + " outside its folder; refused");
       return Verdict::kRefused;
     }
   }
   const fs::path target = fs::weakly_canonical(request, ec);
   if (ec || folder_.empty() || !inside(target, folder_)) {
-    refuse("refers to " + quoted(ref) + ", which leads outside its folder; refused");
+    refuse("refers to " + quoted_ref(ref) + ", which leads outside its folder; refused");
     return Verdict::kRefused;
   }
   const fs::file_status st = fs::status(target, ec);
   if (!fs::exists(st)) return Verdict::kMissing;
   if (!fs::is_regular_file(st)) {
-    refuse("refers to " + quoted(ref) + ", which is not a regular file; refused");
+    refuse("refers to " + quoted_ref(ref) + ", which is not a regular file; refused");
     return Verdict::kRefused;
   }
   resolved = target;
@@ -141,7 +136,7 @@ Assimp::IOStream* CompanionIOSystem::Open(const char* file, const char* mode) {
   if (file == nullptr) return nullptr;
   const std::string request = file;
   if (mode != nullptr && std::strpbrk(mode, "wa+") != nullptr) {
-    refuse("made the importer try to write " + quoted(request) + "; refused");
+    refuse("made the importer try to write " + quoted_ref(request) + "; refused");
     return nullptr;
   }
   fs::path resolved;
@@ -156,7 +151,7 @@ Assimp::IOStream* CompanionIOSystem::Open(const char* file, const char* mode) {
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
-    refuse("refers to " + quoted(request) + ", which is not a regular file; refused");
+    refuse("refers to " + quoted_ref(request) + ", which is not a regular file; refused");
     return nullptr;
   }
   std::FILE* f = ::fdopen(fd, "rb");

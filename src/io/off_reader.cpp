@@ -15,20 +15,13 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/printable.h"
 
 namespace inspire {
 namespace {
 
 [[noreturn]] void fail(const std::string& what) { throw InputError("OFF " + what); }
 
-std::string quoted(std::string_view s) {
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += (c < 0x20 || c >= 0x7f) ? '?' : static_cast<char>(c);
-  }
-  return out + (s.size() > 40 ? "...'" : "'");
-}
 
 bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
 
@@ -156,12 +149,12 @@ TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options) {
     if (w == "BINARY") fail("in binary form is not supported (write it as text OFF)");
     if (key.dimension) {
       const auto d = to_number<std::uint64_t>(w);
-      if (!d || *d < 1 || *d > 3) fail("header has dimension " + quoted(w) + "; 1 to 3 are supported");
+      if (!d || *d < 1 || *d > 3) fail("header has dimension " + quoted_piece(w) + "; 1 to 3 are supported");
       dims = *d;
       w = words.next();
     }
   } else if (!to_number<std::uint64_t>(w)) {
-    fail("file does not start with an OFF keyword or counts (its first word is " + quoted(w) + ")");
+    fail("file does not start with an OFF keyword or counts (its first word is " + quoted_piece(w) + ")");
   }
   const std::string_view wv = w;
   const std::string_view wf = words.next();
@@ -169,7 +162,7 @@ TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options) {
   const auto nv = to_number<std::uint64_t>(wv);
   const auto nf = to_number<std::uint64_t>(wf);
   if (!nv || !nf || !to_number<std::uint64_t>(we))
-    fail("header counts " + quoted(wv) + " " + quoted(wf) + " " + quoted(we) +
+    fail("header counts " + quoted_piece(wv) + " " + quoted_piece(wf) + " " + quoted_piece(we) +
          " are not three non-negative integers (vertices faces edges)");
   if (!next_token(words.rest).empty()) fail("header has more than three counts on its line");
 
@@ -191,7 +184,7 @@ TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options) {
       const std::string_view t = next_token(rest);
       if (t.empty()) fail("vertex " + std::to_string(v) + " has fewer than " + std::to_string(values_per_vertex) + " values");
       const auto x = to_coordinate(t);
-      if (!x) fail("vertex " + std::to_string(v) + " has " + quoted(t) + " where a number belongs");
+      if (!x) fail("vertex " + std::to_string(v) + " has " + quoted_piece(t) + " where a number belongs");
       c[k < dims ? k : 3] = *x;
     }
     for (std::uint64_t k = 0; k < 3; ++k) {
@@ -208,18 +201,18 @@ TriangleMesh parse_off(std::string_view bytes, const SoupReadOptions& options) {
     std::string_view rest = *line;
     const std::string_view kt = next_token(rest);
     const auto k = to_number<std::int64_t>(kt);
-    if (!k || *k < 0) fail("face " + std::to_string(f) + " has corner count " + quoted(kt) + ", not a non-negative integer");
+    if (!k || *k < 0) fail("face " + std::to_string(f) + " has corner count " + quoted_piece(kt) + ", not a non-negative integer");
     faces.begin_face();
     for (std::int64_t i = 0; i < *k; ++i) {
       const std::string_view t = next_token(rest);
       if (t.empty()) fail("face " + std::to_string(f) + " lists fewer than its " + std::to_string(*k) + " corners");
       const auto idx = to_number<std::int64_t>(t);
-      if (!idx) fail("face " + std::to_string(f) + " has vertex index " + quoted(t) + ", not an integer");
+      if (!idx) fail("face " + std::to_string(f) + " has vertex index " + quoted_piece(t) + ", not an integer");
       faces.corner(*idx);
     }
     faces.end_face();  // anything after the indices (a colour) is not ours to read
   }
-  if (const auto extra = lines.next()) fail("data goes on after the last face: " + quoted(*extra));
+  if (const auto extra = lines.next()) fail("data goes on after the last face: " + quoted_piece(*extra));
   return build_triangle_mesh(xyz, faces, options.weld);
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/printable.h"
 #include "io/companion_io.h"
 #include "io/header_checks.h"
 #include "io/off_reader.h"
@@ -191,7 +192,7 @@ LoadMeshResult parse_with_assimp(const fs::path& path, const std::string& ext, c
   if (options.join_identical_vertices) flags |= aiProcess_JoinIdenticalVertices;
   const aiScene* scene = importer.ReadFile(path.string(), flags);
   if (!scene || !scene->mRootNode) {
-    std::string why = importer.GetErrorString();
+    std::string why = printable(importer.GetErrorString(), 300);  // importers quote the file
     if (why.empty()) why = "unrecognized or corrupt file";
     throw failure("not a readable mesh", why);
   }

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/printable.h"
 #include "io/polygon_soup.h"
 
 namespace inspire {
@@ -45,16 +46,6 @@ struct Header {
 
 [[noreturn]] void fail(const std::string& what) { throw InputError("PLY " + what); }
 
-// A piece of the file fit for a one-line message: at most 40 characters, control bytes as '?'.
-std::string quoted(std::string_view s) {
-  std::string out = "'";
-  for (std::size_t i = 0; i < s.size() && i < 40; ++i) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    out += (c < 0x20 || c >= 0x7f) ? '?' : static_cast<char>(c);
-  }
-  if (s.size() > 40) out += "...";
-  return out + "'";
-}
 
 std::size_t size_of(Scalar t) {
   switch (t) {
@@ -130,24 +121,24 @@ Header parse_header(std::string_view bytes) {
     const std::string_view key = tok[0];
     if (key == "comment" || key == "obj_info") continue;
     if (key == "end_header") {
-      if (tok.size() != 1) fail("header line " + quoted(line) + " is not a plain end_header");
+      if (tok.size() != 1) fail("header line " + quoted_piece(line) + " is not a plain end_header");
       ended = true;
       break;
     }
     if (key == "format") {
-      if (tok.size() != 3 || have_format) fail("header has a bad or second format line " + quoted(line));
+      if (tok.size() != 3 || have_format) fail("header has a bad or second format line " + quoted_piece(line));
       if (tok[1] == "ascii") h.format = Format::kAscii;
       else if (tok[1] == "binary_little_endian") h.format = Format::kBinaryLittleEndian;
       else if (tok[1] == "binary_big_endian") h.format = Format::kBinaryBigEndian;
-      else fail("format " + quoted(tok[1]) + " is not ascii, binary_little_endian or binary_big_endian");
+      else fail("format " + quoted_piece(tok[1]) + " is not ascii, binary_little_endian or binary_big_endian");
       have_format = true;
       continue;
     }
     if (key == "element") {
-      if (tok.size() != 3) fail("header line " + quoted(line) + " is not 'element <name> <count>'");
+      if (tok.size() != 3) fail("header line " + quoted_piece(line) + " is not 'element <name> <count>'");
       const auto n = parse_count(tok[2]);
-      if (!n) fail("element " + quoted(tok[1]) + " has count " + quoted(tok[2]) + ", not a non-negative integer");
-      if (!element_names.insert(tok[1]).second) fail("header declares element " + quoted(tok[1]) + " twice");
+      if (!n) fail("element " + quoted_piece(tok[1]) + " has count " + quoted_piece(tok[2]) + ", not a non-negative integer");
+      if (!element_names.insert(tok[1]).second) fail("header declares element " + quoted_piece(tok[1]) + " twice");
       property_names.clear();
       h.elements.push_back(Element{std::string(tok[1]), *n, {}});
       continue;
@@ -158,27 +149,27 @@ Header parse_header(std::string_view bytes) {
       if (tok.size() == 5 && tok[1] == "list") {
         const auto ct = scalar_named(tok[2]);
         const auto it = scalar_named(tok[3]);
-        if (!ct || !it) fail("property list " + quoted(tok[4]) + " has an unknown type in " + quoted(line));
-        if (!is_integer(*ct)) fail("property list " + quoted(tok[4]) + " has a non-integer count type " + quoted(tok[2]));
+        if (!ct || !it) fail("property list " + quoted_piece(tok[4]) + " has an unknown type in " + quoted_piece(line));
+        if (!is_integer(*ct)) fail("property list " + quoted_piece(tok[4]) + " has a non-integer count type " + quoted_piece(tok[2]));
         p.list = true;
         p.count_type = *ct;
         p.type = *it;
         p.name = std::string(tok[4]);
       } else if (tok.size() == 3 && tok[1] != "list") {
         const auto t = scalar_named(tok[1]);
-        if (!t) fail("property " + quoted(tok[2]) + " has an unknown type " + quoted(tok[1]));
+        if (!t) fail("property " + quoted_piece(tok[2]) + " has an unknown type " + quoted_piece(tok[1]));
         p.type = *t;
         p.name = std::string(tok[2]);
       } else {
-        fail("header line " + quoted(line) + " is not 'property <type> <name>' or 'property list <type> <type> <name>'");
+        fail("header line " + quoted_piece(line) + " is not 'property <type> <name>' or 'property list <type> <type> <name>'");
       }
       Element& e = h.elements.back();
       if (!property_names.insert(tok.back()).second)
-        fail("element " + quoted(e.name) + " declares property " + quoted(p.name) + " twice");
+        fail("element " + quoted_piece(e.name) + " declares property " + quoted_piece(p.name) + " twice");
       e.props.push_back(std::move(p));
       continue;
     }
-    fail("header line " + quoted(line) + " has an unknown keyword");
+    fail("header line " + quoted_piece(line) + " has an unknown keyword");
   }
   if (!ended) fail("header is truncated (no end_header)");
   if (!have_format) fail("header has no format line");
@@ -198,7 +189,7 @@ std::pair<int, int> assign_roles(Header& h) {
       for (Property& p : e.props) {
         const int axis = p.name == "x" ? 0 : p.name == "y" ? 1 : p.name == "z" ? 2 : -1;
         if (axis < 0) continue;
-        if (p.list) fail("vertex property " + quoted(p.name) + " is a list");
+        if (p.list) fail("vertex property " + quoted_piece(p.name) + " is a list");
         p.role = axis == 0 ? Role::kX : axis == 1 ? Role::kY : Role::kZ;
         seen[axis] = true;
       }
@@ -207,7 +198,7 @@ std::pair<int, int> assign_roles(Header& h) {
       face = static_cast<int>(i);
       for (Property& p : e.props) {
         if (!p.list || (p.name != "vertex_indices" && p.name != "vertex_index")) continue;
-        if (!is_integer(p.type)) fail("face list " + quoted(p.name) + " has non-integer items");
+        if (!is_integer(p.type)) fail("face list " + quoted_piece(p.name) + " has non-integer items");
         p.role = Role::kIndices;
         break;
       }
@@ -237,7 +228,7 @@ void check_counts_fit(const Header& h, std::size_t data_bytes) {
       per_record += h.format == Format::kAscii ? 2 : size_of(p.list ? p.count_type : p.type);
     if (per_record == 0) continue;  // an element without properties holds no data
     if (e.count > left / per_record)
-      fail("header declares " + std::to_string(e.count) + " " + quoted(e.name) + " elements, more than the " +
+      fail("header declares " + std::to_string(e.count) + " " + quoted_piece(e.name) + " elements, more than the " +
            std::to_string(data_bytes) + " bytes of data can hold");
     left -= e.count * per_record;
   }
@@ -296,7 +287,7 @@ void store_coordinate(std::vector<float>& xyz, std::uint64_t vertex, Role role, 
 }
 
 [[noreturn]] void truncated(const Element& e, std::uint64_t record) {
-  fail("data is truncated in " + quoted(e.name) + " element " + std::to_string(record) + " of " +
+  fail("data is truncated in " + quoted_piece(e.name) + " element " + std::to_string(record) + " of " +
        std::to_string(e.count));
 }
 
@@ -322,7 +313,7 @@ void read_binary(const Header& h, std::string_view bytes, int vertex_el, std::ve
         if (static_cast<std::size_t>(end - p) < cs) truncated(e, r);
         const std::int64_t n = load_int(pr.count_type, p, swap);
         p += cs;
-        if (n < 0) fail(quoted(e.name) + " element " + std::to_string(r) + " has a negative list count " + std::to_string(n));
+        if (n < 0) fail(quoted_piece(e.name) + " element " + std::to_string(r) + " has a negative list count " + std::to_string(n));
         const std::size_t item = size_of(pr.type);
         if (static_cast<std::uint64_t>(n) > static_cast<std::size_t>(end - p) / item) truncated(e, r);
         if (pr.role == Role::kIndices) {
@@ -397,7 +388,7 @@ void read_ascii(const Header& h, std::string_view bytes, int vertex_el, std::vec
       const auto line = lines.next();
       if (!line) truncated(e, r);
       std::string_view rest = *line;
-      const auto where = [&] { return quoted(e.name) + " element " + std::to_string(r); };
+      const auto where = [&] { return quoted_piece(e.name) + " element " + std::to_string(r); };
       const auto value = [&]() {
         const std::string_view t = next_token(rest);
         if (t.empty()) fail(where() + " has fewer values on its line than the header declares");
@@ -407,22 +398,22 @@ void read_ascii(const Header& h, std::string_view bytes, int vertex_el, std::vec
         if (!pr.list) {
           const std::string_view t = value();
           const auto v = to_real(t);
-          if (!v) fail(where() + " has " + quoted(t) + " where a number belongs");
+          if (!v) fail(where() + " has " + quoted_piece(t) + " where a number belongs");
           if (is_vertex && pr.role != Role::kSkip) store_coordinate(xyz, r, pr.role, *v);
           continue;
         }
         const std::string_view ct = value();
         const auto n = to_int(ct);
-        if (!n || *n < 0) fail(where() + " has list count " + quoted(ct) + ", not a non-negative integer");
+        if (!n || *n < 0) fail(where() + " has list count " + quoted_piece(ct) + ", not a non-negative integer");
         if (pr.role == Role::kIndices) faces.begin_face();
         for (std::int64_t k = 0; k < *n; ++k) {
           const std::string_view t = value();
           if (pr.role == Role::kIndices) {
             const auto v = to_int(t);
-            if (!v) fail(where() + " has vertex index " + quoted(t) + ", not an integer");
+            if (!v) fail(where() + " has vertex index " + quoted_piece(t) + ", not an integer");
             faces.corner(*v);
           } else if (!to_real(t)) {
-            fail(where() + " has " + quoted(t) + " where a number belongs");
+            fail(where() + " has " + quoted_piece(t) + " where a number belongs");
           }
         }
         if (pr.role == Role::kIndices) faces.end_face();
@@ -430,7 +421,7 @@ void read_ascii(const Header& h, std::string_view bytes, int vertex_el, std::vec
       if (!next_token(rest).empty()) fail(where() + " has more values on its line than the header declares");
     }
   }
-  if (const auto extra = lines.next()) fail("data goes on after the last element: " + quoted(*extra));
+  if (const auto extra = lines.next()) fail("data goes on after the last element: " + quoted_piece(*extra));
 }
 
 }  // namespace

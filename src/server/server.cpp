@@ -16,10 +16,12 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/printable.h"
 #include "geometry/normalize.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
 #include "server/access_guard.h"
+#include "server/card_preview.h"
 #include "server/mesh_codec.h"
 #include "server/part_ops.h"
 #include "server/session.h"
@@ -50,7 +52,7 @@ struct StreamClosed {};
 void reply_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
   res.set_header("Cache-Control", "no-store");
-  res.set_content(body.dump(), "application/json");
+  res.set_content(json_text(body), "application/json");
 }
 
 void reply_error(httplib::Response& res, int status, const std::string& message) {
@@ -128,7 +130,7 @@ std::string lower(std::string s) {
 }
 
 std::string sse(const std::string& event, const json& data) {
-  return "event: " + event + "\ndata: " + data.dump() + "\n\n";
+  return "event: " + event + "\ndata: " + json_text(data) + "\n\n";
 }
 
 // A file in the server's temp folder, removed on every way out of the scope that made it.
@@ -390,6 +392,11 @@ struct Server::Impl {
 
 void Server::Impl::routes() {
   auto& h = *http;
+  register_card_preview_route(h, [this](const std::string& n) -> const SuggestionLibrary* {
+    for (const auto& l : libs)
+      if (l->name == n) return l->sugg.get();
+    return nullptr;
+  });
 
   h.Get("/api/health", [this](const httplib::Request&, httplib::Response& res) {
     std::size_t n;
@@ -860,7 +867,8 @@ void Server::Impl::guard_and_errors() {
     } catch (const InputError& e) {
       reply_error(res, 400, e.what());
     } catch (const std::exception& e) {
-      if (!o.quiet) std::fprintf(stderr, "serve: internal error on %s %s: %s\n", req.method.c_str(), req.path.c_str(), e.what());
+      if (!o.quiet) std::fprintf(stderr, "serve: internal error on %s %s: %s\n", printable(req.method, 16).c_str(),
+                                 printable(req.path, 300).c_str(), printable(e.what()).c_str());
       reply_error(res, 500, std::string("internal error: ") + e.what());
     } catch (...) {
       reply_error(res, 500, "internal error");
@@ -885,7 +893,7 @@ void Server::Impl::guard_and_errors() {
 
   if (!o.quiet)
     h.set_logger([](const httplib::Request& req, const httplib::Response& res) {
-      if (res.status >= 400) std::fprintf(stderr, "serve: %d %s %s\n", res.status, req.method.c_str(), req.path.c_str());
+      if (res.status >= 400) std::fprintf(stderr, "serve: %d %s %s\n", res.status, printable(req.method, 16).c_str(), printable(req.path, 300).c_str());
     });
 }
 
@@ -996,7 +1004,7 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
     l->path = p;
     LibraryStore store = LibraryStore::open(p, OpenMode::kReadOnly);
     l->sugg = std::make_unique<SuggestionLibrary>(SuggestionLibrary::load(store));
-    for (const DamagedModel& d : l->sugg->damaged()) std::fprintf(stderr, "serve: warning: %s\n", d.message.c_str());
+    for (const DamagedModel& d : l->sugg->damaged()) std::fprintf(stderr, "serve: warning: %s\n", printable(d.message).c_str());
     if (l->sugg->size() == 0)
       throw InputError(p.string() + ": no model has segments and local signatures yet; run `inspire index` on it again");
     if (auto n = store.meta_get("samples")) l->analyze.sampling.count = std::stoi(*n);

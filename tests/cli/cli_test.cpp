@@ -89,6 +89,31 @@ TEST(Cli, IndexReportsEachBadFileAndGoesOn) {
   EXPECT_EQ(j["added"], 6);
   EXPECT_EQ(j["failed"], 3);
   for (const char* name : {"broken.obj", "empty.stl", "text.ply"}) EXPECT_NE(r.err.find(name), std::string::npos) << r.err;
+  // Each refused file is listed in the summary too, and a rerun passes them over (unchanged).
+  ASSERT_EQ(j["refused"].size(), 3u);
+  r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("3 refused before"), std::string::npos) << r.out;
+  for (const char* name : {"broken.obj", "empty.stl", "text.ply"}) EXPECT_NE(r.out.find(name), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--retry-failed"), std::string::npos) << r.out;
+}
+
+// A hostile file name (terminal escape, bytes that are not UTF-8) and content whose message
+// quotes such bytes: the JSON summary stays valid and nothing raw reaches the terminal.
+TEST(Cli, HostileNamesAndMessagesStayPrintable) {
+  const fs::path models = make_models("hostile_names");
+  std::ofstream(models / "Box" / "evil\x1b]0;pwned\x07\xff.ply", std::ios::binary)
+      << "ply\nformat \x1b[2J\xff\xfe 1.0\nend_header\n";
+  const fs::path lib = models.parent_path() / "hostile_names.inspire";
+  fs::remove(lib);
+  RunResult r = run_inspire("index " + models.string() + " --library " + lib.string() + " --samples 500 -q --json");
+  EXPECT_EQ(r.code, 0) << r.err;
+  nlohmann::json j;
+  ASSERT_NO_THROW(j = nlohmann::json::parse(r.out)) << r.out;
+  EXPECT_EQ(j["failed"], 1);
+  EXPECT_EQ(r.err.find('\x1b'), std::string::npos);
+  EXPECT_EQ(r.err.find('\x07'), std::string::npos);
+  EXPECT_NE(r.err.find("evil"), std::string::npos) << r.err;
 }
 
 TEST(Cli, BadInputsGiveOneLineErrorsAndNeverDamageALibrary) {
