@@ -92,7 +92,7 @@ inspire_area(library DEPS inspire_io inspire_descriptors inspire_segmentation in
 inspire_area(suggest DEPS inspire_library inspire_search inspire_segmentation)
 inspire_area(assembly DEPS inspire_suggest inspire_io)
 inspire_area(eval DEPS inspire_library inspire_suggest)
-inspire_area(server DEPS inspire_suggest inspire_assembly PkgConfig::HTTPLIB)
+inspire_area(server DEPS inspire_suggest inspire_assembly inspire_render PkgConfig::HTTPLIB)
 inspire_area(cli DEPS inspire_library inspire_suggest inspire_assembly inspire_render inspire_synth inspire_eval inspire_server CLI11::CLI11)
 
 add_executable(inspire src/main.cpp)

@@ -9,6 +9,7 @@
 
 #include "cli/subcommands.h"
 #include "core/error.h"
+#include "server/client_file.h"
 #include "server/server.h"
 
 namespace inspire {
@@ -47,6 +48,8 @@ int run_serve(const ServeArgs& a) {
   o.warm_up_mb = a.warm_up_mb;
   Server server(o);
   server.start();
+  const ClientFile client_file({{}, server.url(), server.open_url(), server.token(), server.port()});  // removed on return
+  if (!client_file.error().empty()) std::fprintf(stderr, "serve: no client file for local tools: %s\n", client_file.error().c_str());
   // The URL carries the token (as Jupyter's does): opening it is all it takes.
   std::printf("inspire serve: open %s  (libraries:", server.open_url().c_str());
   for (const auto& l : a.libraries) std::printf(" %s", l.c_str());

@@ -22,6 +22,7 @@
 #include "io/load_mesh.h"
 #include "server/access_guard.h"
 #include "server/card_preview.h"
+#include "server/card_preview.h"
 #include "server/mesh_codec.h"
 #include "server/part_ops.h"
 #include "server/session.h"
@@ -392,6 +393,11 @@ struct Server::Impl {
 
 void Server::Impl::routes() {
   auto& h = *http;
+  register_card_preview_route(h, [this](const std::string& n) -> const SuggestionLibrary* {
+    for (const auto& l : libs)
+      if (l->name == n) return l->sugg.get();
+    return nullptr;
+  });
   register_card_preview_route(h, [this](const std::string& n) -> const SuggestionLibrary* {
     for (const auto& l : libs)
       if (l->name == n) return l->sugg.get();
