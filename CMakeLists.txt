@@ -143,6 +143,10 @@ if(NODE_EXECUTABLE)
   add_test(NAME web_e2e COMMAND ${NODE_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/web/e2e.mjs ${CMAKE_BINARY_DIR})
   set_tests_properties(web_e2e PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
 endif()
+# The Blender add-on (blender/inspire_addon) in Blender's background mode against a real
+# `inspire serve` (tests/blender/run_addon_test.sh). 77 = skipped: Blender absent and CI unset.
+add_test(NAME blender_addon COMMAND sh ${CMAKE_SOURCE_DIR}/tests/blender/run_addon_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(blender_addon PROPERTIES LABELS blender SKIP_RETURN_CODE 77 TIMEOUT 300)
 
 # Benchmarks: bench/<name>_bench.cpp
 file(GLOB benches CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*_bench.cpp)

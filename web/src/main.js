@@ -485,8 +485,18 @@ function showWarmUp(libraries) {
   setTimeout(() => api.get('api/libraries').then((r) => showWarmUp(r.libraries)).catch(() => {}), 1000);
 }
 
+// A session opened from another client (the Blender add-on's "Open in browser": #session=<id>),
+// else a new one.
+async function openSession() {
+  const m = /(?:^#|&)session=([0-9a-f]{32})(?:&|$)/.exec(window.location.hash);
+  if (m) {
+    try { return await api.get(`api/sessions/${m[1]}`); } catch (e) { if (!(e instanceof ApiError) || e.status !== 404) throw e; }
+  }
+  return api.json('POST', 'api/sessions');
+}
+
 async function start() {
-  const st = await api.json('POST', 'api/sessions');
+  const st = await openSession();
   app.sid = st.session;
   const libs = await api.get('api/libraries');
   app.libraries = libs.libraries;
