@@ -14,10 +14,10 @@
 // splat is applied afterwards to the grid, separably per axis. With the default 4 sub-bins the
 // placement error (<= 1/8 bin, uniform) widens the effective sigma from 0.7413 to 0.745 bins.
 // Integer counting makes the result bit-identical whatever the thread count or scheduling.
-// 3000 samples (4.5M pairs): about 4 ms for the paper's D3, 16 ms for the default three
-// channels (including the O(N^2) centrality pass) on one core of the 2-core dev machine.
+// O(N^2) pairs; timings: bench/signature_bench.cpp, docs/experiments/descriptors.md.
 //
-// Channels (a deviation from the paper, measured below): the signature holds several D3
+// Channels (a deviation from the paper: measured better, see
+// docs/experiments/descriptors.md#d3-channels): the signature holds several D3
 // histograms side by side (HistogramPyramid::channels), each binning another per-sample value
 // on its two descriptor axes, all with the same pair distances. They are compared in one
 // histogram intersection per level, so the similarity is the weighted mean of the channels'
@@ -26,20 +26,8 @@
 // shape's own range (Shapira et al. 2008), and the sample's centrality (mean distance to the
 // other samples). d3_paper_options() gives the paper's single channel.
 //
-// Leave-one-out retrieval on the 304 LPSB models (3000 samples, shape_diameter defaults,
-// pyramid match defaults), NN / first tier, 32 bins and own_bin_mass 0.5 unless said:
-//   paper (d3_paper_options): 0.832 / 0.462; with kMaxPairwise distances 0.845 / 0.471
-//   single channels, kMaxPairwise: kSdf with pair_weight_exponent -1 0.872 / 0.504,
-//     kSdfLogRange 0.868 / 0.514, kCentrality 0.776 / 0.405
-//   kSdf(-1) + kSdfLogRange 0.911 / 0.589; kSdf(0) + kSdfLogRange + kCentrality 0.914 / 0.598
-//   the default three channels: 0.931 / 0.626 at 32 bins (compare 3-14 us: 116 KB per
-//     signature), 0.918 / 0.620 at the default 16 bins with own_bin_mass 0.8 (compare ~1 us,
-//     7.5 KB blobs; the paper's 32^3 D3: ~1-2 us, 5 KB)
-//   D2 baseline on the same samples: 0.628 / 0.328 (kMaxPairwise: 0.661 / 0.329).
-// What did not help (paper channel unless said): 6000 samples (+0.01 NN, +0.00 FT, also for
-// the default channels), SDF bilateral smoothing over 10-20 neighbours, sqrt / power
-// transforms of the bin masses, other histogram distances (L2, chi2, Hellinger, JS: FT
-// 0.47-0.48), cumulative histograms, geodesic (sample-graph) pair distances (0.826 / 0.470).
+// The retrieval figures of every setting below (channels, bins, bleeding, distances), the D2
+// baseline and the variants tried and dropped: docs/experiments/descriptors.md.
 #pragma once
 
 #include <cstdint>
@@ -51,9 +39,7 @@
 namespace inspire {
 
 // What a pair distance is divided by before it is binned on [0, 1] (larger values go to the
-// last bin). Leave-one-out retrieval on the 304 LPSB models (3000 samples, shape_diameter
-// defaults, pyramid match defaults), NN / first tier: kUnitCubeDiagonal 0.832 / 0.462,
-// kMaxPairwise 0.845 / 0.471, kBoundingBoxDiagonal 0.842 / 0.470 (same run, D2: 0.628 / 0.328).
+// last bin). Measured: docs/experiments/descriptors.md#d3-distance-normalization.
 enum class DistanceNormalization {
   kUnitCubeDiagonal,     // sqrt(3): the largest distance in the unit cube (paper's setting:
                          // shapes are normalized to the unit cube, nothing else is said)
@@ -91,13 +77,11 @@ std::vector<D3Channel> default_d3_channels();
 struct D3Options {
   int bins = 16;                      // bins per axis, power of two in [2, 128]. Paper: 32; 16
                                       // keeps the 3-channel signature as small as the paper's
-                                      // (compare ~1 us); LPSB NN / FT of the default channels
-                                      // 0.931 / 0.626 at 32 -> 0.918 / 0.620 at 16
+                                      // (measured: see docs/experiments/descriptors.md#d3-bins)
   std::vector<D3Channel> channels = default_d3_channels();
                                       // 1 to 8 histograms in the signature (paper: one, kSdf,
-                                      // plain counts). LPSB leave-one-out NN / FT, kMaxPairwise,
-                                      // 32 bins: paper channel 0.845 / 0.471 -> default channels
-                                      // 0.931 / 0.626
+                                      // plain counts); deviates from the paper: measured better,
+                                      // see docs/experiments/descriptors.md#d3-channels
   float pair_weight_floor = 1.0f / 32;  // f of D3Channel::pair_weight_exponent, in (0, 1]
   float log_alpha = 4.0f;             // kSdfLogRange: Shapira's alpha (> 0)
   float log_range_percentile = 0.02f; // kSdfLogRange: lo / hi are the p and 1-p percentiles of
@@ -107,22 +91,23 @@ struct D3Options {
   float own_bin_mass = 0.8f;          // Gaussian bleeding: share of a value's mass kept in its own
                                       // bin when centred there (paper: 0.5 -> sigma 0.7413 bins;
                                       // 0.8 -> sigma 0.39 bins, about the paper's absolute
-                                      // width at half the bins). LPSB NN / FT at 16 bins,
-                                      // default channels: 0.5 0.918 / 0.608 -> 0.8 0.918 / 0.620
+                                      // width at half the bins; measured: see
+                                      // docs/experiments/descriptors.md#d3-own_bin_mass)
   float sigma_bins = 0.0f;            // > 0 overrides own_bin_mass with an explicit sigma (bins)
   int splat_radius = 2;               // bleed into bins within this many of the own bin, [0, 4]
   DistanceNormalization distance_normalization = DistanceNormalization::kMaxPairwise;
                                       // paper: kUnitCubeDiagonal (shapes in the unit cube);
-                                      // kMaxPairwise is scale invariant: LPSB NN / FT of the
-                                      // paper's channel 0.832 / 0.462 -> 0.845 / 0.471
+                                      // deviates: kMaxPairwise is scale invariant, measured
+                                      // better (docs/experiments/descriptors.md, "D3 distance
+                                      // normalization")
   float fixed_max_distance = 1.7320508f;  // divisor for DistanceNormalization::kFixed
   int sdf_subbins = 4;                // sub-bins per SDF bin of the counting grid, [1, 16]
   int distance_subbins = 4;           // sub-bins per distance bin of the counting grid, [1, 64]
   std::int64_t max_pairs = 0;         // 0: all N(N-1)/2 pairs; else keep each pair with probability
                                       // max_pairs / (N(N-1)/2): systematic sampling over j with a
                                       // seeded random start per row (deterministic). Only pays
-                                      // off for N well above 3000: a kept pair costs ~3 ns, a
-                                      // pair of the all-pairs SIMD loop ~1.3 ns
+                                      // off for N well above 3000 (pair costs measured:
+                                      // docs/experiments/descriptors.md#d3-speed-and-max_pairs)
   std::uint64_t seed = 1;             // RNG seed for pair subsampling
   bool parallel = true;               // use TBB over the pair loop
 };

@@ -98,9 +98,8 @@ struct QuantizeOptions {
                           // every signature of the library, so bin-wise minima of two
                           // signatures are plain integer minima (a per-signature scale would
                           // not allow that). With the default, a D3 bin is resolved to
-                          // 1.9e-6 of the mass; the largest level-0 D3 bin over the 304 LPSB
-                          // shapes (3000 samples, real SDF) holds 0.056 for the paper's D3 and
-                          // 0.046 for the default 3-channel 16^3 D3, under the 0.125 cap.
+                          // 1.9e-6 of the mass; the largest D3 bins measured on LPSB stay
+                          // under the cap (docs/experiments/descriptors.md#quantization-cap).
 };
 
 // A quantized histogram pyramid: every level is uint16 counts of mass at a fixed per-level

@@ -35,10 +35,8 @@ struct LocalSignatureOptions {
   float spin_extent = 1.7320508f;      // alpha in [0, e], beta in [-e, e]; sqrt(3) spans the unit cube
   int sdf_bins = 16;                   // SDF axis of the SDF-distance histogram, power of 2
   int dist_bins = 16;                  // distance axis of the SDF-distance histogram, power of 2
-  // Neighbourhood radius of the SDF-distance histogram (unit cube). LPSB part completion (100
-  // tests, library re-indexed each time), hit@4 / hit@12 / novelty@12: 0.15 0.66 / 0.81 / 0.776,
-  // 0.08 0.67 / 0.82 / 0.768, 0.25 0.64 / 0.83 / 0.763; spin_extent 1.0 instead of sqrt(3):
-  // 0.66 / 0.81 / 0.771.
+  // Neighbourhood radius of the SDF-distance histogram (unit cube).
+  // Measured: see docs/experiments/descriptors.md#local-signature-radius.
   float radius = 0.15f;
   float sdf_max = 0.5f;                // SDF axis covers [0, sdf_max] (larger values clamp to the last bin)
   float attenuation = 0.5f;            // pyramid match: weight of level l is attenuation^l (as D3)
@@ -48,8 +46,8 @@ struct LocalSignatureOptions {
 
 // Allocator of the signature rows: blocks of 4 MB and more are aligned to 2 MB and marked for
 // transparent huge pages (where the kernel offers them on request), so the first touch of a
-// 3000-sample set (10 MB) takes 5 page faults instead of 2500. Measured: page faults were a
-// quarter of compute_local_signatures and of from_bytes on this (virtualized) machine.
+// 3000-sample set (10 MB) takes 5 page faults instead of 2500 (what that saved:
+// docs/experiments/descriptors.md#signature-row-allocator-huge-pages).
 struct SignatureRowAllocator {
   using value_type = std::uint16_t;
   template <class U>
@@ -152,8 +150,7 @@ struct LocalSignatureResult {
 
 // Local signatures of every sample. Input: samples with P (N by 3, unit cube), N (unit normals,
 // any sign), sdf (N values in [0, 1]). O(N^2): every sample maps every other sample into its
-// spin image (about 60 ms CPU for 3000 samples on one core of the shared AMD EPYC build machine,
-// bench/local_signature_bench.cpp; the same output bit for bit as the earlier 93 ms version).
+// spin image (timings: bench/local_signature_bench.cpp, docs/experiments/descriptors.md).
 // Throws InputError when sdf does not have N entries, a value is not finite, or the options are
 // bad. N == 0 gives empty signatures.
 LocalSignatureResult compute_local_signatures(const SampleSet& samples, const LocalSignatureOptions& options = {});

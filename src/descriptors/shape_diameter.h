@@ -47,7 +47,8 @@ struct ShapeDiameterOptions {
   int parity_rays = 3;            // at most this many rays per side vote on inside/outside by
                                   // parity (the cone's innermost directions; a second and third
                                   // only when the first pair is not a clean odd/even split);
-                                  // 0: no vote, both cones are always shot (~25% slower)
+                                  // 0: no vote, both cones are always shot (slower; see
+                                  // docs/experiments/descriptors.md#sdf-parity-rays)
   bool reject_outliers = true;    // keep only rays within one standard deviation of the median
                                   // ray length (Shapira 2008)
   float origin_offset = 1e-4f;    // hits closer than this times the bounding-box diagonal to the
@@ -59,9 +60,8 @@ struct ShapeDiameterOptions {
   SdfNormalization normalization = SdfNormalization::kDiameter;  // what samples.sdf is divided by
   float log_alpha = 4.0f;          // kLogMinMax: Shapira's alpha
   int smooth_neighbors = 0;        // > 0: bilateral smoothing of raw values over this many nearest
-                                   // samples (Shapira smooths on the mesh); 0: off (paper). Measured
-                                   // with 12 on 4 PSB models: median relative difference to the
-                                   // nearest sample 1.7-3.6% -> 0.7-1.2%, +3-7 ms per 3000 samples
+                                   // samples (Shapira smooths on the mesh); 0: off (paper).
+                                   // Measured: docs/experiments/descriptors.md#sdf-smoothing
   float smooth_range = 0.25f;      // smoothing: SDF-difference sigma, relative to the sample's value
   bool orient_normals = false;     // true: flip rows of samples.N so they point outward where the
                                    // inside was found (spin images want consistent normals)

@@ -3,8 +3,8 @@
 // Princeton benchmark, whose Rand Index is dominated by the large segments and barely weighs
 // whether a small part (a leg, a finger, an antenna) is a segment of its own; that is what part
 // suggestions need (a suggestion is one segment). Its use here follows the oracle measurement of
-// issue 4: with the library's segments replaced by the labels' connected pieces, part
-// completion on LPSB goes from hit@12 / novelty@12 0.854 / 0.776 to 0.894 / 0.808.
+// issue 4 (library segments replaced by the labels' connected pieces: part completion gains;
+// figures in docs/experiments/eval.md#part-overlap).
 #pragma once
 
 #include <vector>

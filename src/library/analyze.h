@@ -24,8 +24,7 @@ struct AnalyzeOptions {
   D3Options d3;                   // D3 histogram (paper section 2). Defaults deviate from the
                                   // paper (d3_paper_options(): one SDF channel, 32^3, unit-cube
                                   // distances): three 16^3 channels, kMaxPairwise distances;
-                                  // LPSB leave-one-out NN / FT 0.832 / 0.462 -> 0.918 / 0.620
-                                  // (see descriptors/d3.h)
+                                  // measured better: docs/experiments/library.md#d3-defaults
   D2Options d2;                   // D2 baseline (Osada et al. 2002)
   QuantizeOptions quantize;       // storage of the signatures
   bool parallel = true;           // TBB inside one shape (off when the caller runs shapes in parallel)

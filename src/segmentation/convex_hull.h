@@ -1,7 +1,8 @@
 // 3-D convex hulls of point subsets, for the convexity tests of the segmentation merge step: a
 // quickhull in double precision (Barber, Dobkin and Huhdanpaa 1996), with Qhull as the fallback
-// for inputs it does not trust (near-degenerate sets). About 10x faster than Qhull on the merge's
-// 10-500 point sets; results agree with Qhull to ~1e-5 of the set's extent (~1e-4 on thin slabs).
+// for inputs it does not trust (near-degenerate sets). Faster than Qhull on the merge's 10-500
+// point sets (docs/experiments/segmentation.md#quickhull-against-qhull); results agree with
+// Qhull to ~1e-5 of the set's extent (~1e-4 on thin slabs).
 #pragma once
 
 #include <Eigen/Core>
@@ -40,7 +41,8 @@ struct ConvexHull {
 ConvexHull convex_hull(const MatX3f& points, const std::vector<int>& subset);
 
 // The same hull from Qhull alone (the fallback of convex_hull; the reference its tests compare
-// against). About 100 us of set-up per call.
+// against). A fixed set-up cost per call (see
+// docs/experiments/segmentation.md#quickhull-against-qhull).
 ConvexHull convex_hull_qhull(const MatX3f& points, const std::vector<int>& subset);
 
 }  // namespace inspire

@@ -8,10 +8,10 @@
 //    B (within junction_radius) are taken together instead of separately; a crease where a limb
 //    meets a body makes it positive, a boundary across a smooth or bent tube keeps it ~0;
 //  - crease share: the share of local sample-graph edges across the boundary that fold concavely
-//    (the minima rule; needs outward normals);
+//    (the minima rule; needs outward normals; crease_weight is 0 by default, so it is off);
 //  - global concavity: concavity(A u B) - max(concavity(A), concavity(B)) (the paper's test).
-// Measured on 64 library models (4 per class) against the human segmentations, each alone
-// separates same-part from different-part neighbours with AUC 0.87, 0.84 and 0.83; combined 0.90.
+// How well each separates same-part from different-part neighbours:
+// docs/experiments/segmentation.md#merge-measures.
 #pragma once
 
 #include <vector>
@@ -23,12 +23,9 @@
 namespace inspire {
 
 struct ConvexityMergeOptions {
-  // Merge while the best pair's cost is below this. Was 3.5; 3.0 measured better on the 304
-  // LPSB models (Rand index error: 0.1305 at 3.5; about 0.126 at 3.5 with min_clusters = 2;
-  // 0.1236 at 3.0 with it and the symmetric face vote; pliers and bearings gain, busts and
-  // cups lose a little; 0.1288 at 2.5). Back to 3.5 with the finer branch split of
-  // SegmentationOptions::branch_persistence (0.06), which it rejoins where spurious: better
-  // part overlap with the labels and part completion (figures there).
+  // Merge while the best pair's cost is below this. Chosen together with the finer branch
+  // split of SegmentationOptions::branch_persistence, which it rejoins where spurious
+  // (measured: docs/experiments/segmentation.md#merge-threshold).
   float threshold = 3.5f;
   float visibility_weight = 6.1f;    // cost per unit of chord-visibility loss (0..1); needs a scene
   float global_visibility_weight = 3.0f;  // the same over whole clusters (not only the junction)
@@ -45,8 +42,8 @@ struct ConvexityMergeOptions {
   int min_shared_edges = 2;          // clusters are adjacent when joined by at least this many local edges
   int max_hull_points = 250;         // point sets are subsampled (evenly, deterministic) for hulls
   // The merge stops when this many clusters are left (not in the paper): a shape the cut split
-  // is never merged back into one piece. Measured on the 304 LPSB models: it removes the
-  // single-segment failures (pliers, bearings at Rand index error 0.5-0.77).
+  // is never merged back into one piece (measured:
+  // docs/experiments/segmentation.md#merge-min_clusters).
   int min_clusters = 2;
 };
 

@@ -16,11 +16,8 @@ struct FaceTransferOptions {
   float own_sample_weight = 2;   // vote weight of a sample lying on the face itself (others: 1)
   bool regularize = true;        // run the boundary-smoothing graph cut
   // Weight of the boundary term against the vote term, and the dihedral angle (radians) over
-  // which a boundary gets cheap. Were 1.0 and 0.6; a strong boundary term that follows creases
-  // closely measured better on the 304 LPSB models (bench/segmentation_bench, Rand index
-  // error / against labels): 0.1246 / 0.0958 at 1.0 and 0.6; 0.1216 at 10; 0.1200 / 0.0903 at
-  // 40; 0.1199 at 100; 0.1194 / 0.0897 at 40 and 0.4 (0.1208 at 40 and 0.9). About 250 of the
-  // 304 models gain; fish lose a little (their small fins erode: 0.191 -> 0.197).
+  // which a boundary gets cheap: a strong boundary term that follows creases closely (measured:
+  // docs/experiments/segmentation.md#face-transfer-smoothness-and-crease_sigma).
   float smoothness = 40.0f;
   float crease_sigma = 0.4f;
   float vote_floor = 0.05f;      // pseudo-count per label in the data term

@@ -12,7 +12,8 @@ struct SampleGraphOptions {
   int k = 40;               // neighbours per sample (paper: 40)
   // c: weight of the SDF coordinate. The SDF arrives normalized to [0, 1] by the shape diameter
   // and positions are in the unit cube, so c = 1 makes thickness differences count like
-  // distances; see segment_mesh.h for the value used and its measured justification.
+  // distances. SegmentationOptions::graph keeps this default (no measurement of it recorded:
+  // docs/experiments/segmentation.md#sample-graph-sdf_weight).
   float sdf_weight = 1.0f;
   bool mutual = true;       // join only mutual k-nearest neighbours (paper); false: either way
   // Samples left with fewer than this many mutual neighbours (outliers, specks) are also joined

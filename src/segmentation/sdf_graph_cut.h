@@ -14,14 +14,15 @@
 namespace inspire {
 
 struct SdfGraphCutOptions {
-  int levels = 7;            // GMM components (Shapira et al.: 5; 7 measured better here, see segment_mesh.h)
+  int levels = 7;            // GMM components (Shapira et al.: 5; no figure for 7 recorded, see
+                             // docs/experiments/segmentation.md#graph-cut-levels)
   float log_alpha = 4.0f;    // SDF normalization log(1 + alpha x) / log(1 + alpha) (Shapira et al.: 4)
   float smoothness = 0.25f;  // lambda: weight of the Potts term relative to the data term (per edge)
   float sdf_sigma = 0.1f;    // edges whose normalized-SDF jump exceeds ~sigma are cheap to cut
   float crease_weight = 1.0f;  // 0: ignore normals; 1: edges across sharp normal turns cost less
   int em_iterations = 60;    // EM iterations for the mixture
-  // Alpha-expansion sweeps at most (it stops earlier when a sweep gains nothing, after about 3
-  // on the LPSB models). Capping at 2 measured worse: Rand index error of pliers 0.165 -> 0.23.
+  // Alpha-expansion sweeps at most (it stops earlier when a sweep gains nothing; measured:
+  // docs/experiments/segmentation.md#graph-cut-max_cycles).
   int max_cycles = 6;
   double min_cycle_gain = 0;  // alpha-expansion stops after a sweep gaining less than this share of the energy
   // Per-sample mirror partner (from symmetry.h) or empty: the data terms of mirrored samples

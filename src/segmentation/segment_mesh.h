@@ -25,15 +25,9 @@ struct SegmentationOptions {
   // ACD half of the paper's SDF + ACD combination); > 2 disables the split.
   float crease_split_bend = 0.08f;
   // Clusters are also split into geodesic branches (protrusions) of at least this persistence
-  // (unit cube; <= 0 disables), for branching tubes of one thickness. Was 0.1; 0.06 together
-  // with the merge threshold 3.5 (ConvexityMergeOptions::threshold) measured better on the 304
-  // LPSB models by part overlap with the label pieces (eval/part_overlap): part IoU / recall
-  // 0.740 / 0.804 -> 0.749 / 0.810, Rand index error 0.1194 / 0.0897 (humans / labels) ->
-  // 0.1205 / 0.0880, 8.75 -> 8.24 segments; hands 0.767 -> 0.816 IoU, humans 0.546 -> 0.593,
-  // pliers 0.679 -> 0.644. Part completion, all 1056 tests, hit@4 / hit@12 / novelty@12: 0.719
-  // / 0.854 / 0.776 -> 0.723 / 0.866 / 0.779 (each half of the tests gains both). Alone, 0.06
-  // gave 0.725 / 0.858 / 0.772, 0.05 0.724 / 0.852 / 0.773, and the threshold 2.5 (more
-  // segments) 0.714 / 0.853 / 0.773: novelty moves by about 0.004 with any such change.
+  // (unit cube; <= 0 disables), for branching tubes of one thickness. Chosen together with the
+  // merge threshold (ConvexityMergeOptions::threshold), by part overlap with the label pieces
+  // and part completion (measured: docs/experiments/segmentation.md#branch-persistence).
   float branch_persistence = 0.06f;
   int normal_smoothing = 0;      // normals averaged over this many neighbours before bends (0: off)
   ConvexityMergeOptions merge;   // convexity test of the merge step

@@ -39,10 +39,9 @@ struct ServerOptions {
   bool quiet = false;                    // no request log on stderr
   // On start, one background thread reads the library models' local signatures and makes their
   // segment shapes (SuggestionLibrary::warm_up), library after library, until this many MB of
-  // signatures are in memory (about 10 MB per model: 3.3 GB resident for the 304 LPSB models),
-  // so that pages do not wait for first reads; progress in /api/libraries ("warm"). 0: off, all
-  // read on first use. LPSB, 2 cores, query scale on: Ant/81's page 1.05-1.21 s in a fresh
-  // server without it, 0.84-0.91 s after the warm-up (15 s).
+  // signatures are in memory (about 10 MB per model), so that pages do not wait for first
+  // reads; progress in /api/libraries ("warm"). 0: off, all read on first use. Memory and page
+  // times with and without it: docs/experiments/server.md#warm_up_mb.
   std::size_t warm_up_mb = 4096;
 };
 
