@@ -12,6 +12,7 @@
 #include "core/printable.h"
 #include "core/progress.h"
 #include "eval/correspondence_eval.h"
+#include "eval/report_html.h"
 #include "eval/retrieval_eval.h"
 #include "eval/segmentation_eval.h"
 #include "eval/suggestion_eval.h"
@@ -35,6 +36,7 @@ struct EvalArgs {
   int models_per_query = CorrespondenceEvalOptions{}.models_per_query;  // correspondence
   std::string library;     // suggestion: an indexed library of the folder
   bool per_test = false;   // suggestion
+  std::string report;      // --report FILE.html (eval/report_html.h)
   int query_scale = QueryScaleOptions{}.models;  // suggestion: SuggestOptions::query_scale.models (0: off)
 };
 
@@ -80,6 +82,7 @@ int run_eval(const EvalArgs& a, const EvalFn& evaluate) {
     LazyBar bar{a.quiet, nullptr};
     report = evaluate(a, bar.fn());
   }
+  if (!a.report.empty()) write_report_html(report, a.report);
   print(report, a.json);
   return 0;
 }
@@ -115,7 +118,7 @@ nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
   auto o = analyze_options<SuggestionEvalOptions>(a);
   o.library = a.library;
   o.per_test = a.per_test;
-  o.suggest.query_scale.models = a.query_scale;
+  o.suggest.tuning.query_scale.models = a.query_scale;
   return to_json(evaluate_suggestions(a.library_data, o, progress));
 }
 
@@ -146,6 +149,7 @@ CLI::App* add_eval(CLI::App* eval, Action& action, const std::string& name, cons
   s->add_option("--samples", a.samples, "Surface samples per model (paper: 3000)")->check(CLI::Range(100, 100000));
   s->add_flag("--json", a.json, "Print one JSON object");
   s->add_flag("--quiet,-q", a.quiet, "No progress bar");
+  s->add_option("--report", a.report, "Also write the figures as one self-contained HTML page (charts, example pictures)");
   s->callback([&action, args, evaluate = std::move(evaluate)] {
     action = [args, evaluate] { return run_eval(*args, evaluate); };
   });

@@ -287,7 +287,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
       for (int seg = 0; seg < sm.num_segments; ++seg) {
         const float share = sm.segment_share[static_cast<std::size_t>(seg)];
         has = has || (p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(seg)])] == cut_label &&
-                      share >= o.suggest.min_segment_share && share <= o.suggest.max_segment_share);
+                      share >= o.suggest.tuning.min_segment_share && share <= o.suggest.tuning.max_segment_share);
       }
       with_part += has;
     }

@@ -245,7 +245,14 @@ class MeshWorker {
     posix_spawnattr_init(&attr);
     posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
     posix_spawnattr_setpgroup(&attr, 0);
-    const int rc = ::posix_spawn(&pid_, exe_s.c_str(), &fa, &attr, argv.data(), environ);
+    // A worker executable being replaced (an upgrade or a rebuild in place) is briefly busy or
+    // absent: a few tries a short while apart.
+    int rc = 0;
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      rc = ::posix_spawn(&pid_, exe_s.c_str(), &fa, &attr, argv.data(), environ);
+      if (rc != ETXTBSY && rc != EACCES && rc != ENOENT) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
     posix_spawnattr_destroy(&attr);
     posix_spawn_file_actions_destroy(&fa);
     ::close(sv[1]);

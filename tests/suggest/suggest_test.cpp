@@ -147,7 +147,7 @@ TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
   }
   ASSERT_LT(ratio, 0.9f) << "no part of the chair spans its box";
   SuggestOptions on;  // the default: 5 models vote
-  ASSERT_EQ(on.query_scale.models, 5);
+  ASSERT_EQ(on.tuning.query_scale.models, 5);
   const SuggestResult r = suggest_for(q, on);
   // It stops short of the box ratio (0.73 for 0.57 here; see suggest/query_scale.h), but goes
   // more than half way.
@@ -156,7 +156,7 @@ TEST(Suggest, ACutThatShrinksTheBoxIsMatchedNearTheWholeShapesScale) {
   EXPECT_LT(r.query_scale - ratio, 0.5f * (1.0f - ratio)) << "box ratio " << ratio;
   EXPECT_EQ(suggest_for(whole, on).query_scale, 1.0f);
   SuggestOptions off;
-  off.query_scale.models = 0;
+  off.tuning.query_scale.models = 0;
   EXPECT_EQ(suggest_for(q, off).query_scale, 1.0f);
 }
 
@@ -171,7 +171,7 @@ TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
     SuggestOptions o;
     o.lambda = 1.0f;
     o.models = 3;
-    o.consensus.weight = consensus;
+    o.tuning.consensus.weight = consensus;
     const SuggestResult r = suggest_for(q, o);
     ASSERT_FALSE(r.models.empty());
     int with_scores = 0;
@@ -187,7 +187,7 @@ TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
         EXPECT_GE(sc.relative, 0.0f);
         EXPECT_LE(sc.relative, 1.0f);
         EXPECT_GT(mr.top, 0.0f);
-        EXPECT_LE(m.segment_share[static_cast<std::size_t>(sc.segment)], o.max_segment_share);
+        EXPECT_LE(m.segment_share[static_cast<std::size_t>(sc.segment)], o.tuning.max_segment_share);
         if (k > 0) {
           EXPECT_GE(mr.segment_scores[k - 1].order, sc.order);
           if (consensus == 0) {
@@ -200,7 +200,7 @@ TEST(Suggest, ModelReportsListEverySegmentScoreMostNovelFirst) {
         const auto it = std::find_if(mr.segment_scores.begin(), mr.segment_scores.end(), [&](const SegmentScore& p) { return p.segment == s.segment; });
         ASSERT_NE(it, mr.segment_scores.end()) << s.id;
         EXPECT_FLOAT_EQ(it->score, s.score);
-        EXPECT_LT(it->relative, o.relative_threshold);
+        EXPECT_LT(it->relative, o.tuning.relative_threshold);
         EXPECT_FLOAT_EQ(s.novelty, 1.0f - it->relative);
       }
     }
@@ -215,7 +215,7 @@ TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
   const Built& b = library();
   const SuggestionModel& m = b.library->model(3);
   SuggestOptions o;
-  o.removal_stride = 1;  // the same samples on both sides
+  o.tuning.removal_stride = 1;  // the same samples on both sides
   int lacking = -1;
   for (int s = 0; s < m.num_segments && lacking < 0; ++s)
     if (m.segment_share[static_cast<std::size_t>(s)] > 0.05f && m.segment_share[static_cast<std::size_t>(s)] < 0.3f) lacking = s;
@@ -232,7 +232,7 @@ TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
     q.sdf.push_back(m.samples.sdf[static_cast<std::size_t>(keep[k])]);
     q.face.push_back(m.samples.face[static_cast<std::size_t>(keep[k])]);
   }
-  const std::vector<float> gain = removal_gains(q, m, o);
+  const std::vector<float> gain = removal_gains(q, m, o.tuning);
   ASSERT_EQ(gain.size(), static_cast<std::size_t>(m.num_segments));
   const float base = signature_similarity(removal_d3(q, 1), removal_d3(m.samples, 1));
   EXPECT_LT(base, 0.999f);
@@ -242,8 +242,8 @@ TEST(Suggest, RemovalGainIsLargestForTheSegmentTheQueryLacks) {
       EXPECT_LT(gain[static_cast<std::size_t>(s)], gain[static_cast<std::size_t>(lacking)]) << "segment " << s;
     }
   // Off (stride < 1), or a query without SDF values: no gains.
-  o.removal_stride = 0;
-  for (float g : removal_gains(q, m, o)) EXPECT_EQ(g, 0.0f);
+  o.tuning.removal_stride = 0;
+  for (float g : removal_gains(q, m, o.tuning)) EXPECT_EQ(g, 0.0f);
   q.sdf.clear();
   for (float g : removal_gains(q, m)) EXPECT_EQ(g, 0.0f);
 }
@@ -259,12 +259,12 @@ TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirstFromThe
   SuggestOptions o;
   o.lambda = 1.0f;  // walk in relevance order
   o.models = 1;
-  o.partial_weight = 1e4f;
+  o.tuning.partial_weight = 1e4f;
   int best = -1;
   float best_lift = 0;
   for (int i = 0; i < b.library->size(); ++i) {
     float lift = 0;
-    for (float g : removal_gains(qa.samples, b.library->model(i), o)) lift = std::max(lift, g);
+    for (float g : removal_gains(qa.samples, b.library->model(i), o.tuning)) lift = std::max(lift, g);
     if (lift > best_lift) {
       best_lift = lift;
       best = i;
@@ -275,7 +275,7 @@ TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirstFromThe
   const SuggestResult on = suggest(prepared, *b.library, o);
   ASSERT_FALSE(on.models.empty());
   EXPECT_EQ(on.models[0].model_index, best);
-  o.partial_weight = 0;
+  o.tuning.partial_weight = 0;
   const SuggestResult off = suggest(prepared, *b.library, o);
   ASSERT_FALSE(off.models.empty());
   const std::vector<float> sim = b.library->index().scan(qa.d3);
@@ -284,8 +284,8 @@ TEST(Suggest, PartialRetrievalWalksTheModelWithTheLargestRemovalGainFirstFromThe
   EXPECT_NE(best, nearest);  // on this fixture the two orders differ, so both checks bite
   // The lift ranks the whole library, not only the max_models_scanned D3-nearest: with a single
   // model scanned the walk is still at `best`, not at `nearest`.
-  o.partial_weight = 1e4f;
-  o.max_models_scanned = 1;
+  o.tuning.partial_weight = 1e4f;
+  o.tuning.max_models_scanned = 1;
   const SuggestResult one = suggest(prepared, *b.library, o);
   ASSERT_EQ(one.models.size(), 1u);
   EXPECT_EQ(one.models[0].model_index, best);
@@ -318,7 +318,7 @@ TEST(Suggest, IdenticalShapeGetsNoSuggestionsFromItself) {
   SuggestOptions o;
   o.lambda = 1.0f;
   o.models = 1;
-  o.max_models_scanned = 1;  // only the best match, which is the shape itself
+  o.tuning.max_models_scanned = 1;  // only the best match, which is the shape itself
   const SuggestResult r = suggest_for(b.meshes[4], o);
   ASSERT_FALSE(r.models.empty());
   EXPECT_EQ(r.models[0].model_index, 4);
@@ -375,7 +375,7 @@ TEST(Suggest, AModelWhoseBestCandidateRepeatsAnEarlierSuggestionGivesNothing) {
   on.lambda = 1.0f;
   on.max_per_model = 1;  // the copy's next candidate is then not a duplicate of the page
   SuggestOptions off = on;
-  off.skip_repeating_models = false;
+  off.tuning.skip_repeating_models = false;
   const SuggestQuery q = prepare_query(analyze_mesh(without_label(b.meshes[chair], b.labels[chair], "leg"), ao), on);
   const SuggestResult r_on = suggest(q, twice, on), r_off = suggest(q, twice, off);
   ASSERT_EQ(r_on.models.size(), 2u);
@@ -388,7 +388,7 @@ TEST(Suggest, AModelWhoseBestCandidateRepeatsAnEarlierSuggestionGivesNothing) {
   ASSERT_EQ(r_off.models.size(), 2u);
   EXPECT_TRUE(r_off.models[1].repeats.empty());
   int below = 0;
-  for (const SegmentScore& sc : r_off.models[1].segment_scores) below += sc.relative < off.relative_threshold;
+  for (const SegmentScore& sc : r_off.models[1].segment_scores) below += sc.relative < off.tuning.relative_threshold;
   ASSERT_GE(below, 2) << "the chair without its legs should have more than one candidate";
   EXPECT_EQ(r_off.models[1].suggestions, 1);
   ASSERT_EQ(r_off.suggestions.size(), 2u);
@@ -405,10 +405,10 @@ TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
   SuggestOptions o;
   o.models = 6;
   o.lambda = 1.0f;
-  o.model_threshold = 1.0f;  // off
+  o.tuning.model_threshold = 1.0f;  // off
   auto front = [&](const SuggestModelReport& mr) {
     for (const SegmentScore& sc : mr.segment_scores)
-      if (sc.relative < o.relative_threshold) return sc.relative;
+      if (sc.relative < o.tuning.relative_threshold) return sc.relative;
     return -1.0f;
   };
   const SuggestResult all = suggest_for(q, o);
@@ -420,13 +420,13 @@ TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
       hi = std::max(hi, front(mr));
     }
   ASSERT_LT(lo, hi) << "the models' most novel candidates should differ";
-  o.model_threshold = 0.5f * (lo + hi);
+  o.tuning.model_threshold = 0.5f * (lo + hi);
   const SuggestResult r = suggest_for(q, o);
   int gave = 0, rejected = 0;
   for (const SuggestModelReport& mr : r.models) {
     const float f = front(mr);
     if (f < 0 || !mr.repeats.empty()) continue;
-    if (f >= o.model_threshold) {
+    if (f >= o.tuning.model_threshold) {
       EXPECT_EQ(mr.suggestions, 0) << "model " << mr.model_index << " first candidate " << f;
       EXPECT_TRUE(mr.unclear) << "model " << mr.model_index;
       ++rejected;
@@ -438,7 +438,7 @@ TEST(Suggest, AModelWithoutAClearlyMissingPartGivesNothing) {
   }
   EXPECT_GT(gave, 0);
   EXPECT_GT(rejected, 0);
-  for (const Suggestion& s : r.suggestions) EXPECT_LT(1.0f - s.novelty, o.relative_threshold);
+  for (const Suggestion& s : r.suggestions) EXPECT_LT(1.0f - s.novelty, o.tuning.relative_threshold);
 }
 
 TEST(Suggest, BadIdsAndEmptyLibrary) {
