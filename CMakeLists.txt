@@ -91,9 +91,18 @@ inspire_area(synth DEPS inspire_io)
 inspire_area(library DEPS inspire_io inspire_descriptors inspire_segmentation inspire_search SQLite::SQLite3)
 inspire_area(suggest DEPS inspire_library inspire_search inspire_segmentation)
 inspire_area(assembly DEPS inspire_suggest inspire_io)
-inspire_area(eval DEPS inspire_library inspire_suggest)
+inspire_area(eval DEPS inspire_library inspire_suggest inspire_render)
 inspire_area(server DEPS inspire_suggest inspire_assembly inspire_render PkgConfig::HTTPLIB)
+# The commit a build was made from (INSPIRE_COMMIT in inspire_commit.h, for eval --results).
+add_custom_target(inspire_commit_id
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${CMAKE_BINARY_DIR}/generated/inspire_commit.h
+          -P ${CMAKE_SOURCE_DIR}/cmake/commit_id.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/inspire_commit.h
+  COMMENT "commit id")
 inspire_area(cli DEPS inspire_library inspire_suggest inspire_assembly inspire_render inspire_synth inspire_eval inspire_server CLI11::CLI11)
+
+add_dependencies(inspire_cli inspire_commit_id)
+target_include_directories(inspire_cli PRIVATE ${CMAKE_BINARY_DIR}/generated)
 
 add_executable(inspire src/main.cpp)
 target_link_libraries(inspire PRIVATE inspire_cli)
@@ -142,6 +151,9 @@ find_program(NODE_EXECUTABLE node)
 if(NODE_EXECUTABLE)
   add_test(NAME web_e2e COMMAND ${NODE_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/web/e2e.mjs ${CMAKE_BINARY_DIR})
   set_tests_properties(web_e2e PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 900 RUN_SERIAL TRUE)
+  # `inspire eval ... --report` pages, one per kind, in chromium (tests/web/reports.mjs).
+  add_test(NAME eval_reports COMMAND ${NODE_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/web/reports.mjs ${CMAKE_BINARY_DIR})
+  set_tests_properties(eval_reports PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
 # The Blender add-on (blender/inspire_addon) in Blender's background mode against a real
 # `inspire serve` (tests/blender/run_addon_test.sh). 77 = skipped: Blender absent and CI unset.

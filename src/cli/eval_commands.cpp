@@ -2,6 +2,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
+#include <ctime>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -11,6 +14,9 @@
 #include "core/error.h"
 #include "core/printable.h"
 #include "core/progress.h"
+#include "core/tunables.h"
+#include "eval/eval_tunables.h"
+#include "inspire_commit.h"
 #include "eval/correspondence_eval.h"
 #include "eval/report_html.h"
 #include "eval/retrieval_eval.h"
@@ -37,6 +43,9 @@ struct EvalArgs {
   std::string library;     // suggestion: an indexed library of the folder
   bool per_test = false;   // suggestion
   std::string report;      // --report FILE.html (eval/report_html.h)
+  std::vector<std::string> sets;  // --set key=value (eval/eval_tunables.h), in order
+  std::string results;     // --results FILE.csv: append one row for this run
+  std::string kind;        // the eval's name
   int query_scale = QueryScaleOptions{}.models;  // suggestion: SuggestOptions::query_scale.models (0: off)
 };
 
@@ -49,6 +58,49 @@ void print(const nlohmann::json& j, bool as_json) {
     if (!v.is_object()) std::cout << k << ": " << json_text(v) << "\n";
   for (const auto& [k, v] : j.items())
     if (v.is_object()) std::cout << k << ": " << json_text(v) << "\n";
+}
+
+// `--set help` was given: the keys were printed, nothing is run.
+struct SetHelpShown {};
+
+// Applies the run's --set assignments to the options bound in `t` (help: prints the keys and
+// stops the run). Returns them as the report's "settings".
+nlohmann::json apply_sets(Tunables& t, const EvalArgs& a) {
+  for (const std::string& s : a.sets)
+    if (s == "help") {
+      std::cout << "settings of `inspire eval " << a.kind << "` (--set key=value; default in parentheses):\n" << t.help();
+      throw SetHelpShown{};
+    }
+  t.set_all(a.sets);
+  return a.sets;
+}
+
+// The CSV field of `text`: quoted, inner quotes doubled.
+std::string csv_field(const std::string& text) {
+  std::string out = "\"";
+  for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+// Appends one row for this run to the results table (header first when the file is new):
+// date, commit, eval, data, settings, and the report's top-level figures as compact JSON.
+void append_results_row(const EvalArgs& a, const nlohmann::json& report) {
+  nlohmann::json figures = nlohmann::json::object();
+  for (const auto& [k, v] : report.items())
+    if (v.is_number() || v.is_boolean() || (k == "halves" || k == "d2" || k == "d3_raw")) figures[k] = v;
+  std::error_code ec;
+  const bool fresh = !fs::exists(a.results, ec) || fs::file_size(a.results, ec) == 0;
+  std::ofstream out(a.results, std::ios::app);
+  if (!out) throw InputError(a.results + ": cannot append the results row");
+  if (fresh) out << "date,commit,eval,library_data,query_data,max_queries,settings,figures\n";
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  std::string settings;
+  for (const std::string& s : a.sets) settings += (settings.empty() ? "" : ";") + s;
+  out << date << "," << INSPIRE_COMMIT << "," << a.kind << "," << csv_field(a.library_data) << ","
+      << csv_field(a.query_data) << "," << a.max_queries << "," << csv_field(settings) << "," << csv_field(json_text(figures))
+      << "\n";
 }
 
 // A progress bar whose total is known only once the work has started.
@@ -78,11 +130,14 @@ using EvalFn = std::function<nlohmann::json(const EvalArgs&, const ProgressFn&)>
 // report as JSON or as a table. Errors propagate as exceptions (InputError: exit 1).
 int run_eval(const EvalArgs& a, const EvalFn& evaluate) {
   nlohmann::json report;
-  {
+  try {
     LazyBar bar{a.quiet, nullptr};
     report = evaluate(a, bar.fn());
+  } catch (const SetHelpShown&) {
+    return 0;
   }
   if (!a.report.empty()) write_report_html(report, a.report);
+  if (!a.results.empty()) append_results_row(a, report);
   print(report, a.json);
   return 0;
 }
@@ -100,16 +155,28 @@ Options analyze_options(const EvalArgs& a) {
 nlohmann::json eval_retrieval(const EvalArgs& a, const ProgressFn& progress) {
   auto o = analyze_options<RetrievalEvalOptions>(a);
   o.rerank = !a.no_rerank;
+  Tunables t;
+  add_tunables(t, o.analyze, "analyze.");
+  const nlohmann::json settings = apply_sets(t, a);
   std::optional<fs::path> q;
   if (!a.query_data.empty()) q = a.query_data;
-  return to_json(evaluate_retrieval(a.library_data, q, o, progress));
+  nlohmann::json j = to_json(evaluate_retrieval(a.library_data, q, o, progress));
+  j["settings"] = settings;
+  return j;
 }
 
 // Rand Index error against the human segmentations and the part labels (BRIEF.md), and the part
 // overlap with the label pieces (eval/part_overlap.h);
 // --per-model also lists every model.
 nlohmann::json eval_segmentation(const EvalArgs& a, const ProgressFn& progress) {
-  return to_json(evaluate_segmentation(a.library_data, analyze_options<SegmentationEvalOptions>(a), progress), a.per_model);
+  if (!a.query_data.empty()) throw InputError("eval segmentation: --query-data does not apply (each model is measured on its own)");
+  auto o = analyze_options<SegmentationEvalOptions>(a);
+  Tunables t;
+  add_tunables(t, o.analyze, "analyze.");
+  const nlohmann::json settings = apply_sets(t, a);
+  nlohmann::json j = to_json(evaluate_segmentation(a.library_data, o, progress), a.per_model);
+  j["settings"] = settings;
+  return j;
 }
 
 // --library measures an indexed library of the folder instead of analyzing it again;
@@ -118,8 +185,19 @@ nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
   auto o = analyze_options<SuggestionEvalOptions>(a);
   o.library = a.library;
   o.per_test = a.per_test;
+  o.query_dir = a.query_data;
   o.suggest.tuning.query_scale.models = a.query_scale;
-  return to_json(evaluate_suggestions(a.library_data, o, progress));
+  Tunables t;
+  add_tunables(t, o.suggest);
+  add_tunables(t, o.analyze, "analyze.");
+  const nlohmann::json settings = apply_sets(t, a);
+  if (!a.library.empty())
+    for (const std::string& s : a.sets)
+      if (s.rfind("analyze.", 0) == 0)
+        throw InputError("eval suggestion: --set " + s + " changes the analysis, which a stored --library fixes; leave out --library");
+  nlohmann::json j = to_json(evaluate_suggestions(a.library_data, o, progress));
+  j["settings"] = settings;
+  return j;
 }
 
 nlohmann::json eval_correspondence(const EvalArgs& a, const ProgressFn& progress) {
@@ -129,7 +207,12 @@ nlohmann::json eval_correspondence(const EvalArgs& a, const ProgressFn& progress
   o.threads = a.threads;
   o.sampling.count = a.samples;
   if (!a.query_data.empty()) o.query_dir = a.query_data;
-  return to_json(evaluate_correspondence(a.library_data, o, progress));
+  Tunables t;
+  add_tunables(t, o);
+  const nlohmann::json settings = apply_sets(t, a);
+  nlohmann::json j = to_json(evaluate_correspondence(a.library_data, o, progress));
+  j["settings"] = settings;
+  return j;
 }
 
 // Adds `eval <name>` with the flags every evaluation takes; when it is chosen, the action runs
@@ -150,6 +233,10 @@ CLI::App* add_eval(CLI::App* eval, Action& action, const std::string& name, cons
   s->add_flag("--json", a.json, "Print one JSON object");
   s->add_flag("--quiet,-q", a.quiet, "No progress bar");
   s->add_option("--report", a.report, "Also write the figures as one self-contained HTML page (charts, example pictures)");
+  s->add_option("--set", a.sets, "Change a setting, key=value (repeatable; `--set help` lists every key with its default)")
+      ->allow_extra_args(false);
+  s->add_option("--results", a.results, "Append one row for this run to this CSV table (docs/experiments/results.csv)");
+  a.kind = name;
   s->callback([&action, args, evaluate = std::move(evaluate)] {
     action = [args, evaluate] { return run_eval(*args, evaluate); };
   });

@@ -54,6 +54,9 @@ std::string Tunables::Entry::value() const {
 void Tunables::add(std::string name, float* field, std::string meaning) { add_entry(entries_, std::move(name), field, std::move(meaning)); }
 void Tunables::add(std::string name, int* field, std::string meaning) { add_entry(entries_, std::move(name), field, std::move(meaning)); }
 void Tunables::add(std::string name, bool* field, std::string meaning) { add_entry(entries_, std::move(name), field, std::move(meaning)); }
+void Tunables::add(std::string name, std::int64_t* field, std::string meaning) {
+  add_entry(entries_, std::move(name), field, std::move(meaning));
+}
 void Tunables::add(std::string name, std::uint64_t* field, std::string meaning) {
   add_entry(entries_, std::move(name), field, std::move(meaning));
 }

@@ -16,13 +16,14 @@ class Tunables {
   struct Entry {
     std::string name;     // dotted key
     std::string meaning;  // one line
-    std::variant<float*, int*, bool*, std::uint64_t*> field;
+    std::variant<float*, int*, bool*, std::int64_t*, std::uint64_t*> field;
     std::string value() const;  // the field's current value as text
   };
 
   void add(std::string name, float* field, std::string meaning);
   void add(std::string name, int* field, std::string meaning);
   void add(std::string name, bool* field, std::string meaning);
+  void add(std::string name, std::int64_t* field, std::string meaning);
   void add(std::string name, std::uint64_t* field, std::string meaning);
 
   // Assigns "key=value". Throws InputError for a malformed assignment, an unknown key (the

@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "eval/labeled_model.h"
+#include "eval/model_id.h"
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
 #include "library/store.h"
@@ -155,6 +156,27 @@ BuiltLibrary stored_library(const std::vector<fs::path>& files, const Suggestion
   return b;
 }
 
+// The labeled models of a query folder (--query-data), in file order.
+std::vector<Model> read_query_folder(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a folder");
+  std::vector<Model> out;
+  for (const fs::path& f : collect_mesh_files({dir}))
+    if (fs::exists(labels_path_for(f))) out.push_back(read_model(f));
+  if (out.empty()) throw InputError(dir.string() + ": no meshes with <id>_labels.txt found (the queries need part labels)");
+  return out;
+}
+
+// The hits and novelty of one half of the tests.
+struct HalfTally {
+  double hit4 = 0, hit12 = 0, novel = 0;
+  long long shown = 0;
+  int count = 0;
+  nlohmann::json to_json() const {
+    return {{"count", count}, {"hit_at_4", count ? hit4 / count : 0.0}, {"hit_at_12", count ? hit12 / count : 0.0},
+            {"novelty_at_12", shown ? novel / static_cast<double>(shown) : 0.0}};
+  }
+};
+
 }  // namespace
 
 SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionEvalOptions& o, const ProgressFn& progress) {
@@ -172,6 +194,11 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
                                                : stored_library(files, o, progress, files.size());
   const std::vector<Model>& lib_models = built.models;
   const SuggestionLibrary& library = *built.library;
+  // The queries: the library's own models (leave-one-out), or those of the query folder.
+  std::vector<Model> query_folder;
+  if (!o.query_dir.empty()) query_folder = read_query_folder(o.query_dir);
+  const bool leave_one_out = o.query_dir.empty();
+  const std::vector<Model>& query_models = leave_one_out ? lib_models : query_folder;
   SuggestionEvalResult res;
   res.library_models = static_cast<int>(lib_models.size());
   res.index_s_per_model = built.seconds_per_model;
@@ -182,13 +209,13 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   // 2. The tests: (model, label) with the label covering 2%-50% of the model's area.
   std::vector<Test> tests;
   // In file order, whatever the library's order, so that --max-queries picks the same tests.
-  std::vector<int> by_path(lib_models.size());
+  std::vector<int> by_path(query_models.size());
   std::iota(by_path.begin(), by_path.end(), 0);
   std::sort(by_path.begin(), by_path.end(), [&](int a, int b) {
-    return lib_models[static_cast<std::size_t>(a)].path < lib_models[static_cast<std::size_t>(b)].path;
+    return query_models[static_cast<std::size_t>(a)].path < query_models[static_cast<std::size_t>(b)].path;
   });
   for (int mi : by_path) {
-    const Model& m = lib_models[static_cast<std::size_t>(mi)];
+    const Model& m = query_models[static_cast<std::size_t>(mi)];
     std::vector<double> share(m.labels.names.size(), 0.0);
     double total = 0;
     for (int f = 0; f < m.mesh.num_faces(); ++f) {
@@ -221,6 +248,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   };
   double h4 = 0, h12 = 0, nov = 0, pur = 0, nsug = 0;
   long long nov_n = 0, pur_n = 0;
+  std::array<HalfTally, 2> halves;  // tests of even and odd model ids (model_id_of)
   std::vector<double> times;
   std::map<std::string, std::array<double, 3>> per_class;
   AnalyzeOptions qo = o.analyze;
@@ -229,7 +257,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   if (built.samples > 0) qo.sampling.count = built.samples;
   std::map<std::string, int> misses;
   for (std::size_t t = 0; t < tests.size(); ++t) {
-    const Model& m = lib_models[static_cast<std::size_t>(tests[t].model)];
+    const Model& m = query_models[static_cast<std::size_t>(tests[t].model)];
+    HalfTally& half = halves[static_cast<std::size_t>(model_id_of(m.path) % 2)];
     const std::string& cut_label = m.labels.names[static_cast<std::size_t>(tests[t].label)];
     std::vector<int> keep;
     std::set<std::string> remaining;
@@ -243,7 +272,7 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     Mesh q = extract_faces(m.mesh, keep);
     q.nodes = {"query"};
     SuggestOptions so = o.suggest;
-    so.exclude_model = library.index().models()[static_cast<std::size_t>(tests[t].model)].id;
+    if (leave_one_out) so.exclude_model = library.index().models()[static_cast<std::size_t>(tests[t].model)].id;
     const auto t0 = std::chrono::steady_clock::now();
     SuggestResult r;
     try {
@@ -267,7 +296,9 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
       if (j.right && hit_rank == 0) hit_rank = static_cast<int>(k) + 1;
       if (k < 12) {
         nov += remaining.count(j.label) ? 0 : 1;
+        half.novel += remaining.count(j.label) ? 0 : 1;
         ++nov_n;
+        ++half.shown;
         pur += j.purity;
         ++pur_n;
       }
@@ -326,6 +357,9 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
     }
     h4 += hit4;
     h12 += hit12;
+    half.hit4 += hit4;
+    half.hit12 += hit12;
+    ++half.count;
     nsug += static_cast<double>(r.suggestions.size());
     auto& pc = per_class[m.cls];
     pc[0] += hit4;
@@ -346,6 +380,8 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   }
   res.novelty_at_12 = nov_n ? nov / static_cast<double>(nov_n) : 0;
   res.purity = pur_n ? pur / static_cast<double>(pur_n) : 0;
+  res.halves = {{"rule", "model id parity (the last number in the file name)"},
+                {"even", halves[0].to_json()}, {"odd", halves[1].to_json()}};
   res.per_class = nlohmann::json::object();
   for (const auto& [cls, v] : per_class)
     res.per_class[cls] = {{"hit_at_4", v[0] / v[2]}, {"hit_at_12", v[1] / v[2]}, {"count", static_cast<int>(v[2])}};
@@ -358,7 +394,7 @@ nlohmann::json to_json(const SuggestionEvalResult& r) {
           {"seconds_per_query", r.seconds_per_query}, {"mean_suggestions", r.mean_suggestions},
           {"count", r.count},               {"library_models", r.library_models},
           {"index_s_per_model", r.index_s_per_model}, {"per_class", r.per_class},
-          {"misses", r.misses}};
+          {"misses", r.misses}, {"halves", r.halves}};
   if (!r.tests.empty()) j["tests"] = r.tests;
   return j;
 }

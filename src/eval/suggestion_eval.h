@@ -1,7 +1,8 @@
 // `inspire eval suggestion`: part completion on a labeled library (BRIEF.md "How we measure
 // quality"): cut every labeled part covering 2%-50% of a model out of it, ask for
-// suggestions with the model left out of the library, and check whether the missing part
-// comes back.
+// suggestions with the model left out of the library (or from a separate query folder), and
+// check whether the missing part comes back. Figures are also given for each half of the tests
+// (even and odd model ids), the halves of the tuning protocol (docs/experiments/README.md).
 #pragma once
 
 #include <filesystem>
@@ -26,6 +27,9 @@ struct SuggestionEvalOptions {
   // nothing else. Its stored segmentation and signatures are what is measured.
   std::filesystem::path library;
   bool per_test = false;    // also report every test (SuggestionEvalResult::tests)
+  // A separate folder of labeled query models (empty: leave-one-out over the library folder):
+  // the tests cut its models' parts; the library is the whole library folder, none left out.
+  std::filesystem::path query_dir;
 };
 
 struct SuggestionEvalResult {
@@ -45,6 +49,7 @@ struct SuggestionEvalResult {
   // (they have one, but it was not offered), "ranking" (it was offered below rank 12).
   nlohmann::json misses;
   nlohmann::json tests;       // with per_test: [{"model", "class", "label", "hit_rank", "miss", ...}]
+  nlohmann::json halves;      // {"rule", "even": {count, hit_at_4, hit_at_12, novelty_at_12}, "odd": ...}
 };
 
 // Throws InputError for a missing folder or one without labeled meshes.

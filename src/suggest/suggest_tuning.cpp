@@ -30,21 +30,22 @@ void add_query_scale(Tunables& t, QueryScaleOptions& o) {
   t.add("query_scale.scale_sdf", &o.scale_sdf, "the SDF is scaled too");
 }
 
-void add_correspondence(Tunables& t, CorrespondenceIndexOptions& o) {
-  t.add("correspondence.candidates", &o.candidates, "query samples per library sample re-ranked exactly");
-  t.add("correspondence.rerank_min", &o.rerank_min, "candidates always re-ranked exactly");
-  t.add("correspondence.rerank_margin", &o.rerank_margin, "stop re-ranking this far below the best (< 0: all)");
-  t.add("correspondence.spin_dims", &o.spin_dims, "principal components of the spin-image feature map");
-  t.add("correspondence.hist_dims", &o.hist_dims, "principal components of the SDF-distance feature map");
-  t.add("correspondence.feature_order", &o.feature_order, "frequencies of the homogeneous kernel map (0: Hellinger)");
-  t.add("correspondence.feature_period", &o.feature_period, "sampling period of the homogeneous kernel map");
-  t.add("correspondence.fit_samples", &o.fit_samples, "query samples that fit the principal subspaces (<= 0: all)");
-  t.add("correspondence.seed", &o.seed, "which query samples fit the subspaces");
-  t.add("correspondence.int8_scan", &o.int8_scan, "8-bit scan where the CPU has AVX-512 VNNI");
-  t.add("correspondence.bf16_projection", &o.bf16_projection, "bfloat16 projection where the CPU has AVX-512 BF16");
+}  // namespace
+
+void add_tunables(Tunables& t, CorrespondenceIndexOptions& o, const std::string& p) {
+  t.add(p + "candidates", &o.candidates, "query samples per library sample re-ranked exactly");
+  t.add(p + "rerank_min", &o.rerank_min, "candidates always re-ranked exactly");
+  t.add(p + "rerank_margin", &o.rerank_margin, "stop re-ranking this far below the best (< 0: all)");
+  t.add(p + "spin_dims", &o.spin_dims, "principal components of the spin-image feature map");
+  t.add(p + "hist_dims", &o.hist_dims, "principal components of the SDF-distance feature map");
+  t.add(p + "feature_order", &o.feature_order, "frequencies of the homogeneous kernel map (0: Hellinger)");
+  t.add(p + "feature_period", &o.feature_period, "sampling period of the homogeneous kernel map");
+  t.add(p + "fit_samples", &o.fit_samples, "query samples that fit the principal subspaces (<= 0: all)");
+  t.add(p + "seed", &o.seed, "which query samples fit the subspaces");
+  t.add(p + "int8_scan", &o.int8_scan, "8-bit scan where the CPU has AVX-512 VNNI");
+  t.add(p + "bf16_projection", &o.bf16_projection, "bfloat16 projection where the CPU has AVX-512 BF16");
 }
 
-}  // namespace
 
 void add_tunables(Tunables& t, SuggestTuning& s) {
   t.add("max_models_scanned", &s.max_models_scanned, "give up after this many retrieved models");
@@ -63,7 +64,7 @@ void add_tunables(Tunables& t, SuggestTuning& s) {
   add_local_removal(t, s.local_removal);
   add_consensus(t, s.consensus);
   add_query_scale(t, s.query_scale);
-  add_correspondence(t, s.correspondence);
+  add_tunables(t, s.correspondence, "correspondence.");
 }
 
 }  // namespace inspire

@@ -4,6 +4,8 @@
 // `inspire eval ... --set key=value` (add_tunables). Not in the paper unless said.
 #pragma once
 
+#include <string>
+
 #include "core/tunables.h"
 #include "descriptors/local_signature.h"
 #include "search/correspondence.h"
@@ -33,6 +35,9 @@ struct SuggestTuning {
   CorrespondenceIndexOptions correspondence;  // approximate search (search/correspondence.h)
   LocalSignatureOptions local;        // must match the library's local signatures (not a --set key)
 };
+
+// Binds the approximate search's settings under `prefix` (e.g. "correspondence.").
+void add_tunables(Tunables& registry, CorrespondenceIndexOptions& options, const std::string& prefix);
 
 // Binds every field of `tuning` but `local` (fixed by the library's index) under its name,
 // nested structs under "local_removal.", "consensus.", "query_scale.", "correspondence.".

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "cli_util.h"
@@ -261,4 +262,85 @@ TEST(Cli, SuggestWritesPartsManifestAndSheetAndHandlesBadInput) {
   EXPECT_TRUE(one_line_error(run_inspire("eval suggestion --library-data " + (dir / "other").string() + " --library " +
                                          lib.string() + " -q")));
   EXPECT_NE(run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --library /nonexistent.inspire -q").code, 0);
+}
+
+// Every tunable setting without a code edit: --set changes the pages (max_per_model 1 allows one
+// suggestion per model), unknown keys and bad values are refused, --set help lists the keys;
+// --results appends a row; the halves of the tuning protocol are reported; --query-data cuts
+// the queries from another folder and leaves none of the library out.
+TEST(Cli, EvalSetResultsHalvesAndQueryData) {
+  const fs::path dir = fs::temp_directory_path() / "inspire_cli_test" / "eval_set";
+  fs::remove_all(dir);
+  ASSERT_EQ(run_inspire("generate-library --out " + (dir / "lib").string() + " --per-class 2").code, 0);
+  const fs::path lib = dir / "lib.inspire";
+  ASSERT_EQ(run_inspire("index " + (dir / "lib").string() + " --library " + lib.string() + " --samples 1500 -q").code, 0);
+  const std::string base = "eval suggestion --library-data " + (dir / "lib").string() + " --library " + lib.string() +
+                           " --samples 1500 --max-queries 4 --per-test --json -q";
+  RunResult r = run_inspire(base);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto plain = nlohmann::json::parse(r.out);
+  const fs::path csv = dir / "results.csv";
+  r = run_inspire(base + " --set max_per_model=1 --set consensus.weight=0 --results " + csv.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto one = nlohmann::json::parse(r.out);
+  EXPECT_EQ(one["settings"], nlohmann::json({"max_per_model=1", "consensus.weight=0"}));
+  int pages_changed = 0;
+  for (std::size_t t = 0; t < one["tests"].size(); ++t) {
+    std::map<int, int> per_model;
+    for (const auto& s : one["tests"][t]["suggestions"]) EXPECT_EQ(++per_model[s["model_rank"].get<int>()], 1);
+    pages_changed += one["tests"][t]["suggestions"] != plain["tests"][t]["suggestions"];
+  }
+  EXPECT_GT(pages_changed, 0);
+  // The halves add up to the whole.
+  const auto& h = plain["halves"];
+  EXPECT_EQ(h["even"]["count"].get<int>() + h["odd"]["count"].get<int>(), plain["count"].get<int>());
+  // One header and one row; a second run appends a second row.
+  ASSERT_EQ(run_inspire(base + " --results " + csv.string()).code, 0);
+  std::ifstream in(csv);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0].rfind("date,commit,eval,", 0), 0u);
+  EXPECT_NE(lines[1].find("max_per_model=1;consensus.weight=0"), std::string::npos) << lines[1];
+  EXPECT_NE(lines[1].find("hit_at_12"), std::string::npos) << lines[1];
+  // Refusals, and the list of keys.
+  EXPECT_TRUE(one_line_error(run_inspire(base + " --set no_such_key=1")));
+  EXPECT_TRUE(one_line_error(run_inspire(base + " --set claim_power=fast")));
+  EXPECT_TRUE(one_line_error(run_inspire(base + " --set claim_power")));
+  EXPECT_TRUE(one_line_error(run_inspire(base + " --set analyze.sampling.count=500")));  // fixed by --library
+  r = run_inspire("eval suggestion --library-data " + (dir / "lib").string() + " --set help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* key : {"claim_power", "consensus.weight", "query_scale.models", "correspondence.fit_samples",
+                          "analyze.segmentation.merge.threshold"})
+    EXPECT_NE(r.out.find(key), std::string::npos) << key;
+  for (const char* kind : {"retrieval", "segmentation", "correspondence"}) {
+    r = run_inspire(std::string("eval ") + kind + " --library-data " + (dir / "lib").string() + " --set help");
+    EXPECT_EQ(r.code, 0) << kind;
+    EXPECT_NE(r.out.find("sampling.count"), std::string::npos) << kind;
+  }
+
+  // --query-data: the Chair models are the queries, the library the other classes and Chair's
+  // first model.
+  fs::create_directories(dir / "queries" / "Chair");
+  fs::create_directories(dir / "library");
+  for (const auto& e : fs::directory_iterator(dir / "lib")) {
+    if (!e.is_directory()) continue;
+    fs::copy(e.path(), dir / "library" / e.path().filename(), fs::copy_options::recursive);
+  }
+  int moved = 0;
+  for (const auto& e : fs::directory_iterator(dir / "library" / "Chair"))
+    if (e.path().extension() == ".off" && moved++ < 1) {
+      const fs::path stem = e.path().stem();
+      fs::rename(e.path(), dir / "queries" / "Chair" / e.path().filename());
+      fs::rename(e.path().parent_path() / (stem.string() + "_labels.txt"), dir / "queries" / "Chair" / (stem.string() + "_labels.txt"));
+    }
+  ASSERT_EQ(moved, 2);
+  r = run_inspire("eval suggestion --library-data " + (dir / "library").string() + " --query-data " +
+                  (dir / "queries").string() + " --samples 1000 --per-test --json -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto q = nlohmann::json::parse(r.out);
+  EXPECT_GT(q["count"].get<int>(), 0);
+  for (const auto& t : q["tests"]) EXPECT_NE(t["model"].get<std::string>().find("/queries/"), std::string::npos);
+  EXPECT_TRUE(one_line_error(run_inspire("eval suggestion --library-data " + (dir / "library").string() +
+                                         " --query-data " + (dir / "library" / "Chair").string() + "/nothing -q")));
 }
