@@ -20,6 +20,7 @@ int run_cli(int argc, char** argv) {
   // Each subcommand's callback stores what to run; it runs after parsing succeeded.
   Action action;
   register_library_commands(app, action);
+  register_library_group_commands(app, action);
   register_eval_commands(app, action);
   register_demo_commands(app, action);
   register_suggest_commands(app, action);

@@ -27,6 +27,7 @@ struct IndexArgs {
   int samples = 3000;
   bool force = false;
   bool retry_failed = false;
+  std::string shard;
   bool quiet = false;
   bool json = false;
 };
@@ -37,9 +38,12 @@ int run_index(const IndexArgs& a) {
   o.force = a.force;
   o.retry_failed = a.retry_failed;
   o.analyze.sampling.count = a.samples;
+  if (!a.shard.empty()) o.shard = parse_shard(a.shard);
   std::vector<fs::path> inputs(a.inputs.begin(), a.inputs.end());
-  const auto files = collect_mesh_files(inputs);
+  auto files = collect_mesh_files(inputs);
   if (files.empty()) throw InputError("no mesh files found in the given inputs");
+  // A shard with no files of its own is fine (an empty library): N may exceed the file count.
+  std::erase_if(files, [&](const fs::path& f) { return !in_shard(f, o.shard); });
   ProgressBar bar("indexing", files.size(), !a.quiet);
   IndexResult r = index_library(inputs, a.library, o, bar.callback(), [&](const IndexFileError& e) {
     // One line per file that cannot be used as it happens; the run goes on. Files refused by an
@@ -57,12 +61,25 @@ int run_index(const IndexArgs& a) {
                         {"failed", r.failed}, {"upgraded", r.upgraded}, {"repaired", r.repaired},
                         {"refused_before", r.refused_before}, {"refused", refused}, {"seconds", r.seconds},
                         {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"library", a.library}};
+    if (o.shard.sharded())
+      j["shard"] = {{"index", o.shard.index}, {"count", o.shard.count}, {"files", files.size()}, {"other_shards", r.other_shards}};
+    if (o.store_graph)
+      j["graph"] = {{"action", r.graph_error.empty() ? to_string(r.graph.action) : "failed"}, {"models", r.graph.models},
+                    {"rows_scanned", r.graph.rows_scanned}, {"seconds", r.graph.seconds}, {"error", r.graph_error}};
     std::cout << json_text(j, 2) << "\n";
   } else {
     std::printf("indexed %zu files into %s: %d added, %d updated, %d unchanged, %d upgraded, %d repaired, %d failed, "
                 "%d refused before in %.1f s (%.3f s per model per core)\n",
                 files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.repaired, r.failed,
                 r.refused_before, r.seconds, r.cpu_seconds_per_model);
+    if (o.shard.sharded())
+      std::printf("shard %d/%d: %zu files of this shard, %d left to the other shards\n", o.shard.index, o.shard.count,
+                  files.size(), r.other_shards);
+    if (!r.graph_error.empty())
+      std::printf("re-ranking graph not stored (%s); search builds it at load\n", r.graph_error.c_str());
+    else if (r.graph.action != GraphUpdateResult::Action::kCurrent)
+      std::printf("re-ranking graph %s over %d models (%d rows scanned) in %.1f s\n", to_string(r.graph.action),
+                  r.graph.models, r.graph.rows_scanned, r.graph.seconds);
     if (!r.errors.empty()) std::printf("files not in the library:\n");
     for (const IndexFileError& e : r.errors)
       std::printf("  %s: %s%s\n", printable(e.path).c_str(), printable(e.message).c_str(),
@@ -87,6 +104,7 @@ int run_search(const SearchArgs& a) {
   const LibraryIndex index = LibraryIndex::load(store);
   warn_damaged(index.damaged());
   if (index.size() == 0) throw InputError(a.library + ": the library has no indexed models");
+  if (!index.graph_note().empty() && !a.no_rerank && !a.d2) std::fprintf(stderr, "note: %s\n", index.graph_note().c_str());
   AnalyzeOptions ao;
   if (auto n = store.meta_get("samples")) ao.sampling.count = std::stoi(*n);
   const ShapeAnalysis q = analyze_file(a.mesh, ao);
@@ -137,6 +155,9 @@ void register_library_commands(CLI::App& app, Action& action) {
   index->add_option("--samples", ia->samples, "Surface samples per model (paper: 3000)")->check(CLI::Range(100, 100000));
   index->add_flag("--force", ia->force, "Re-analyze files even when unchanged (failed ones too)");
   index->add_flag("--retry-failed", ia->retry_failed, "Try again the files an earlier run refused, even when unchanged");
+  index->add_option("--shard", ia->shard,
+                    "K/N: index only shard K (0-based) of N, chosen by a hash of each file's absolute path, into "
+                    "this library (merge the N libraries with `inspire library merge`)");
   index->add_flag("--quiet,-q", ia->quiet, "No progress bar");
   index->add_flag("--json", ia->json, "Print the summary as JSON");
   index->callback([&action, ia] { action = [ia] { return run_index(*ia); }; });

@@ -14,6 +14,7 @@ namespace inspire {
 using Action = std::function<int()>;
 
 void register_library_commands(CLI::App& app, Action& action);  // index, search
+void register_library_group_commands(CLI::App& app, Action& action);  // library merge
 void register_eval_commands(CLI::App& app, Action& action);     // eval retrieval|...
 void register_demo_commands(CLI::App& app, Action& action);     // generate-library, demo
 void register_suggest_commands(CLI::App& app, Action& action);  // suggest

@@ -103,9 +103,14 @@ bool local_intact(const LibraryStore& store, std::int64_t id) {
 IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& library, const IndexOptions& options,
                           const ProgressFn& progress, const std::function<void(const IndexFileError&)>& on_error) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<fs::path> files = collect_mesh_files(inputs);
-  LibraryStore store = LibraryStore::open(library, OpenMode::kReadWrite);
+  std::vector<fs::path> files = collect_mesh_files(inputs);
   IndexResult result;
+  if (options.shard.sharded()) {
+    const std::size_t all = files.size();
+    std::erase_if(files, [&](const fs::path& f) { return !in_shard(f, options.shard); });
+    result.other_shards = static_cast<int>(all - files.size());
+  }
+  LibraryStore store = LibraryStore::open(library, OpenMode::kReadWrite);
 
   // A library analyzed with other settings is re-analyzed whole.
   const std::string fingerprint = analysis_fingerprint(options.analyze);
@@ -252,6 +257,14 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (progress) progress(d, total);
   });
   result.cpu_seconds_per_model = analyzed > 0 ? cpu_total / static_cast<double>(analyzed) : 0;
+  if (options.store_graph) {
+    // The models are written either way; a graph that cannot be stored is built at load.
+    try {
+      result.graph = update_stored_graph(store);
+    } catch (const InputError& e) {
+      result.graph_error = e.what();
+    }
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }

@@ -7,6 +7,8 @@
 
 #include "core/progress.h"
 #include "library/analyze.h"
+#include "library/shard.h"
+#include "library/stored_graph.h"
 
 namespace inspire {
 
@@ -16,6 +18,8 @@ struct IndexOptions {
   int threads = 0;          // worker threads (0 = all cores)
   bool force = false;       // re-analyze files even when their hash is unchanged
   bool retry_failed = false;  // try files that failed before even when they are unchanged
+  ShardSpec shard;          // index only the files of this shard (library/shard.h); default: all
+  bool store_graph = true;  // bring the stored re-ranking graph up to date at the end of the run
 };
 
 struct IndexFileError {
@@ -35,10 +39,13 @@ struct IndexResult {
   std::vector<IndexFileError> errors;
   double seconds = 0;   // wall time
   double cpu_seconds_per_model = 0;  // mean CPU time of one model's analysis (one thread, after loading)
+  int other_shards = 0;  // files of the inputs left to the other shards (with options.shard)
+  GraphUpdateResult graph;   // what became of the stored re-ranking graph (with options.store_graph)
+  std::string graph_error;   // non-empty: why the graph could not be stored (one line; the models are)
 };
 
 // Expands `inputs` (files, or folders searched recursively for mesh files) into a sorted
-// list of mesh paths. A missing input throws InputError naming it.
+// list of absolute, normalized mesh paths. A missing input throws InputError naming it.
 std::vector<std::filesystem::path> collect_mesh_files(const std::vector<std::filesystem::path>& inputs);
 
 // Indexes every mesh of `inputs` into the library at `library` (created when missing).
@@ -49,6 +56,10 @@ std::vector<std::filesystem::path> collect_mesh_files(const std::vector<std::fil
 // blobs fail their check is made again. Files are parsed in a worker process (io/load_mesh.h),
 // so a file that crashes or hangs the parser is one failed file. `on_error` (optional) is
 // called for each failure as it happens. The library's class of a model is its parent folder's name.
+// With options.shard, only the files of that shard are looked at (the others are counted in
+// other_shards and left alone, also when the library holds them). With options.store_graph,
+// the library's stored re-ranking graph is then brought up to date (library/stored_graph.h;
+// after the progress reaches its total).
 // Throws InputError when the library cannot be opened or written, or no input exists.
 IndexResult index_library(const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& library,
                           const IndexOptions& options, const ProgressFn& progress = {},

@@ -2,17 +2,20 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <optional>
 #include <functional>
 #include <numeric>
 #include <unordered_map>
 
 #include "core/error.h"
 #include "library/model_blobs.h"
+#include "library/stored_graph.h"
 
 namespace inspire {
 
-LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                           std::vector<Signature> d2, const RerankOptions& rerank) {
+LibraryIndex LibraryIndex::with_indices(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                        std::vector<Signature> d2) {
   LibraryIndex li;
   li.records_ = std::move(records);
   li.d3_ = std::move(d3);
@@ -23,6 +26,12 @@ LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std
   for (const auto& s : li.d2_) li.d2_index_->add(s);
   li.d3_index_->commit();
   li.d2_index_->commit();
+  return li;
+}
+
+LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                           std::vector<Signature> d2, const RerankOptions& rerank) {
+  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2));
   const SignatureIndex& d3_index = *li.d3_index_;
   const std::vector<Signature>& d3_sigs = li.d3_;
   li.d3_graph_ = std::make_shared<NeighbourhoodGraph>(NeighbourhoodGraph::build(
@@ -30,43 +39,34 @@ LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std
   return li;
 }
 
+LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                           std::vector<Signature> d2, NeighbourhoodGraph graph) {
+  if (graph.size() != static_cast<int>(records.size()))
+    throw InputError("neighbourhood graph of " + std::to_string(graph.size()) + " models for a library of " +
+                     std::to_string(records.size()));
+  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2));
+  li.d3_graph_ = std::make_shared<NeighbourhoodGraph>(std::move(graph));
+  return li;
+}
+
 LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep) {
-  std::vector<ModelRecord> all = store.models();
-  std::unordered_map<std::int64_t, std::size_t> pos;
-  for (std::size_t i = 0; i < all.size(); ++i) pos[all[i].id] = i;
-  std::vector<Signature> d3(all.size()), d2(all.size());
-  std::vector<std::string> damage(all.size());  // per model: what failed its check, if anything
-  auto read = [&](const char* kind, std::vector<Signature>& out) {
-    store.for_each_blob(kind, [&](std::int64_t id, const std::uint8_t* data, std::size_t size) {
-      auto it = pos.find(id);
-      if (it == pos.end()) return;
-      try {
-        out[it->second] = Signature::from_bytes(data, size);
-      } catch (const InputError& e) {
-        if (damage[it->second].empty())
-          damage[it->second] = store.path().string() + ": model " + all[it->second].path + ": damaged " + kind +
-                               " signature (" + e.what() + "); passed over (`inspire index` on the library makes it again)";
-      }
-    });
-  };
-  read(kBlobD3, d3);
-  read(kBlobD2, d2);
-  std::vector<ModelRecord> records;
-  std::vector<DamagedModel> damaged;
-  std::vector<Signature> k3, k2;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    if (!damage[i].empty()) {
-      damaged.push_back({all[i].path, damage[i]});
-      continue;
-    }
-    if (d3[i].empty() || d2[i].empty()) continue;  // not analyzed (yet)
-    if (keep && !keep(all[i])) continue;
-    records.push_back(all[i]);
-    k3.push_back(std::move(d3[i]));
-    k2.push_back(std::move(d2[i]));
+  LibrarySignatures lib = read_library_signatures(store, keep);
+  std::string why;
+  std::optional<NeighbourhoodGraph> stored = read_stored_graph(store, lib, RerankOptions{}, &why);
+  LibraryIndex li;
+  if (stored) {
+    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2), std::move(*stored));
+    li.graph_stored_ = true;
+  } else {
+    const auto t0 = std::chrono::steady_clock::now();
+    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2));
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2f", s);
+    li.graph_note_ = store.path().string() + ": re-ranking graph built at load (" + buf + " s for " +
+                     std::to_string(li.size()) + " models; " + why + "); `inspire index` on the library stores it";
   }
-  LibraryIndex li = from_signatures(std::move(records), std::move(k3), std::move(k2));
-  li.damaged_ = std::move(damaged);
+  li.damaged_ = std::move(lib.damaged);
   return li;
 }
 

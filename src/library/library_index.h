@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "descriptors/histogram_pyramid.h"
+#include "library/library_signatures.h"
 #include "library/store.h"
 #include "search/mmr.h"
 #include "search/neighbourhood_rerank.h"
@@ -41,28 +42,34 @@ struct SearchResult {
   double scan_ms = 0;           // time of the similarity scan over the whole library
 };
 
-// A model a loaded library leaves out because its stored data failed its check.
-struct DamagedModel {
-  std::string path;     // the model's source file
-  std::string message;  // one line naming the library, the model and what is damaged
-};
-
 // Owns its records and signature arrays; immutable after load, so every const method is
 // safe to call from several threads at once.
 class LibraryIndex {
  public:
   // Loads every model of `store` that has signatures (and, when `keep` is given, for which
   // keep(record) is true). A model whose stored signature is damaged is left out and listed
-  // in damaged(); the rest of the library is served.
+  // in damaged(); the rest of the library is served. The D3 neighbourhood graph for
+  // re-ranking is read from the library when `inspire index` stored it for exactly these
+  // models (library/stored_graph.h); otherwise it is built (n scans of the library) and
+  // graph_note() says why.
   static LibraryIndex load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep = {});
-  // Builds an index from signatures in memory (eval, tests); records may be synthetic. Both
-  // build the D3 neighbourhood graph for re-ranking (n scans of the library).
+  // Builds an index from signatures in memory (eval, tests); records may be synthetic. Builds
+  // the D3 neighbourhood graph for re-ranking (n scans of the library).
   static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
                                       std::vector<Signature> d2, const RerankOptions& rerank = {});
+  // The same with a graph made already over these signatures (its size must match; throws
+  // InputError otherwise).
+  static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                      std::vector<Signature> d2, NeighbourhoodGraph graph);
 
   const std::vector<ModelRecord>& models() const { return records_; }
   // Models left out at load because their signatures were damaged (`inspire index` remakes them).
   const std::vector<DamagedModel>& damaged() const { return damaged_; }
+  // Whether load() read the neighbourhood graph stored in the library (false: built here).
+  bool graph_stored() const { return graph_stored_; }
+  // Empty, or one line saying why load() built the graph instead of reading it, and that
+  // `inspire index` on the library stores it (for a library of more than a few models).
+  const std::string& graph_note() const { return graph_note_; }
   int size() const { return static_cast<int>(records_.size()); }
   const Signature& d3(int i) const { return d3_[static_cast<std::size_t>(i)]; }
   const Signature& d2(int i) const { return d2_[static_cast<std::size_t>(i)]; }
@@ -80,8 +87,13 @@ class LibraryIndex {
   SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options) const;
 
  private:
+  // Records, signatures and scan indices, without the graph.
+  static LibraryIndex with_indices(std::vector<ModelRecord> records, std::vector<Signature> d3, std::vector<Signature> d2);
+
   std::vector<ModelRecord> records_;
   std::vector<DamagedModel> damaged_;
+  bool graph_stored_ = false;
+  std::string graph_note_;
   std::vector<Signature> d3_, d2_;
   std::shared_ptr<SignatureIndex> d3_index_, d2_index_;
   std::shared_ptr<NeighbourhoodGraph> d3_graph_;

@@ -64,6 +64,14 @@ CREATE TABLE failures(
   failed_at INTEGER NOT NULL
 );
 )sql",
+    // 2 -> 3
+    R"sql(
+CREATE TABLE library_blobs(
+  kind    TEXT PRIMARY KEY NOT NULL,
+  data    BLOB NOT NULL,
+  made_at INTEGER NOT NULL
+);
+)sql",
 };
 static_assert(std::size(kMigrations) == kLibrarySchemaVersion,
               "one migration per schema version");
@@ -444,7 +452,7 @@ LibraryStore LibraryStore::open(const fs::path& path, OpenMode mode) {
 const fs::path& LibraryStore::path() const { return impl_->path; }
 bool LibraryStore::read_only() const { return impl_->read_only; }
 
-std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blobs) {
+std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blobs, Stamp stamp) {
   Impl& im = *impl_;
   std::lock_guard lock(im.mu);
   im.require_writable();
@@ -460,6 +468,7 @@ std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blob
     if (s.step()) id = s.i64(0);
   }
   const auto& t = rec.transform.translation;
+  const std::int64_t indexed_at = stamp == Stamp::kAsGiven ? rec.indexed_at : now_unix();
   if (id != 0) {
     Impl::Stmt del(im, "DELETE FROM blobs WHERE model_id = ?", "writing a model");
     del.bind(1, id).run();
@@ -472,7 +481,7 @@ std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blob
     s.bind(1, rec.hash).bind(2, rec.class_name).bind(3, std::int64_t{rec.faces});
     s.bind(4, std::int64_t{rec.vertices}).bind(5, double{rec.transform.scale});
     s.bind(6, double{t.x()}).bind(7, double{t.y()}).bind(8, double{t.z()});
-    s.bind(9, rec.file_size).bind(10, rec.mtime_ns).bind(11, now_unix()).bind(12, id);
+    s.bind(9, rec.file_size).bind(10, rec.mtime_ns).bind(11, indexed_at).bind(12, id);
     s.run();
   } else {
     Impl::Stmt s(im,
@@ -483,7 +492,7 @@ std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blob
     s.bind(4, std::int64_t{rec.faces}).bind(5, std::int64_t{rec.vertices});
     s.bind(6, double{rec.transform.scale});
     s.bind(7, double{t.x()}).bind(8, double{t.y()}).bind(9, double{t.z()});
-    s.bind(10, rec.file_size).bind(11, rec.mtime_ns).bind(12, now_unix());
+    s.bind(10, rec.file_size).bind(11, rec.mtime_ns).bind(12, indexed_at);
     s.run();
     id = sqlite3_last_insert_rowid(im.db);
   }
@@ -497,7 +506,7 @@ std::int64_t LibraryStore::put_model(const ModelRecord& rec, const BlobMap& blob
   return id;
 }
 
-void LibraryStore::record_failure(const FailureRecord& failure) {
+void LibraryStore::record_failure(const FailureRecord& failure, Stamp stamp) {
   Impl& im = *impl_;
   std::lock_guard lock(im.mu);
   im.require_writable();
@@ -507,7 +516,8 @@ void LibraryStore::record_failure(const FailureRecord& failure) {
                "ON CONFLICT(path) DO UPDATE SET hash = excluded.hash, message = excluded.message, "
                "failed_at = excluded.failed_at",
                "recording a failed file");
-  s.bind(1, failure.path).bind(2, failure.hash).bind(3, failure.message).bind(4, now_unix()).run();
+  s.bind(1, failure.path).bind(2, failure.hash).bind(3, failure.message);
+  s.bind(4, stamp == Stamp::kAsGiven ? failure.failed_at : now_unix()).run();
 }
 
 bool LibraryStore::clear_failure(const std::string& path) {
@@ -583,6 +593,47 @@ void LibraryStore::meta_set(const std::string& key, const std::string& value) {
                "ON CONFLICT(key) DO UPDATE SET value = excluded.value",
                "writing a setting");
   s.bind(1, key).bind(2, value).run();
+}
+
+void LibraryStore::put_library_blob(const std::string& kind, const std::vector<std::uint8_t>& data) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.require_writable();
+  if (kind.empty()) throw std::invalid_argument("put_library_blob: empty kind");
+  Impl::Stmt s(im,
+               "INSERT INTO library_blobs(kind, data, made_at) VALUES(?, ?, ?) "
+               "ON CONFLICT(kind) DO UPDATE SET data = excluded.data, made_at = excluded.made_at",
+               "writing a library blob");
+  s.bind(1, kind).bind(2, data).bind(3, now_unix()).run();
+}
+
+bool LibraryStore::remove_library_blob(const std::string& kind) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.require_writable();
+  Impl::Stmt s(im, "DELETE FROM library_blobs WHERE kind = ?", "removing a library blob");
+  s.bind(1, kind).run();
+  return sqlite3_changes64(im.db) > 0;
+}
+
+std::optional<std::vector<std::uint8_t>> LibraryStore::get_library_blob(const std::string& kind) const {
+  const Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  if (im.pragma_int("PRAGMA user_version", "reading a library blob") < 3) return std::nullopt;  // older library
+  Impl::Stmt s(im, "SELECT data FROM library_blobs WHERE kind = ?", "reading a library blob");
+  s.bind(1, kind);
+  if (!s.step()) return std::nullopt;
+  return s.blob(0);
+}
+
+BlobMap LibraryStore::get_blobs(std::int64_t model_id) const {
+  const Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  Impl::Stmt s(im, "SELECT kind, data FROM blobs WHERE model_id = ? ORDER BY kind", "reading blobs");
+  s.bind(1, model_id);
+  BlobMap out;
+  while (s.step()) out.emplace(s.text(0), s.blob(1));
+  return out;
 }
 
 std::vector<ModelRecord> LibraryStore::models() const {

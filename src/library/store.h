@@ -1,6 +1,6 @@
 // The library store: every indexed model's record and signatures, in one SQLite file.
 //
-// File format (schema version 2; version 1 files are read as they are, and upgraded when
+// File format (schema version 3; versions 1 and 2 are read as they are, and upgraded when
 // opened for writing):
 //   PRAGMA application_id = 0x494E5350 ('INSP') marks the file as ours;
 //   PRAGMA user_version   = schema version (kLibrarySchemaVersion).
@@ -17,6 +17,11 @@
 //                                               files the indexer could not use, with the
 //                                               content hash they had: passed over until
 //                                               they change (version 2)
+//   library_blobs(kind TEXT PRIMARY KEY, data, made_at)
+//                                               library-level byte arrays by kind, built
+//                                               over all models (the re-ranking
+//                                               neighbourhood graph, library/stored_graph.h)
+//                                               (version 3)
 // New tables or columns go in as a new entry of the migration list in store.cpp; opening
 // an older library for writing upgrades it in one transaction.
 //
@@ -42,7 +47,7 @@ namespace inspire {
 // 'INSP': PRAGMA application_id of every Inspire library file.
 inline constexpr std::int32_t kLibraryApplicationId = 0x494E5350;
 // Schema version this build writes and reads (PRAGMA user_version).
-inline constexpr int kLibrarySchemaVersion = 2;
+inline constexpr int kLibrarySchemaVersion = 3;
 // The oldest schema a read-only open accepts as it is (later versions only added tables the
 // indexer alone uses).
 inline constexpr int kOldestReadableSchemaVersion = 1;
@@ -64,6 +69,13 @@ struct ModelRecord {
   std::int64_t file_size = 0;  // source file size in bytes (0 = unknown)
   std::int64_t mtime_ns = 0;   // source file modification time, ns since epoch (0 = unknown)
   std::int64_t indexed_at = 0; // unix seconds of the write; set by put_model, ignored there
+};
+
+// Whether a write stamps the row with the current time or keeps the one the caller gives
+// (a merge of libraries keeps each model's and failure's own time).
+enum class Stamp {
+  kNow,      // indexed_at / failed_at = now
+  kAsGiven,  // the record's indexed_at / failed_at as given
 };
 
 // A file the indexer could not use (a row of `failures`).
@@ -109,9 +121,10 @@ class LibraryStore {
   // ---- writes (each one transaction; kReadWrite only) ----
 
   // Inserts the model, or replaces every trace of the model with the same path (its row
-  // and all its blobs of every kind) by `rec` and `blobs`, atomically. rec.id and
-  // rec.indexed_at are ignored. Returns the model id (kept when replacing).
-  std::int64_t put_model(const ModelRecord& rec, const BlobMap& blobs);
+  // and all its blobs of every kind) by `rec` and `blobs`, atomically. rec.id is ignored, and
+  // so is rec.indexed_at unless `stamp` is kAsGiven. Returns the model id (kept when
+  // replacing).
+  std::int64_t put_model(const ModelRecord& rec, const BlobMap& blobs, Stamp stamp = Stamp::kNow);
 
   // Adds or replaces blobs of the given kinds for an existing model, keeping its other
   // kinds (e.g. segments added to an old library without recomputing signatures).
@@ -125,12 +138,18 @@ class LibraryStore {
   bool remove_model(const std::string& path);
 
   // Records (or replaces) the failure of one file. put_model of the same path clears it.
-  void record_failure(const FailureRecord& failure);
+  // failure.failed_at is ignored unless `stamp` is kAsGiven.
+  void record_failure(const FailureRecord& failure, Stamp stamp = Stamp::kNow);
   // Forgets a file's failure; returns false when none was recorded.
   bool clear_failure(const std::string& path);
 
   // Sets a library-level setting (inserted or replaced).
   void meta_set(const std::string& key, const std::string& value);
+
+  // Stores (inserts or replaces) the library-level blob of `kind`, stamped now.
+  void put_library_blob(const std::string& kind, const std::vector<std::uint8_t>& data);
+  // Deletes it; returns false when none was stored.
+  bool remove_library_blob(const std::string& kind);
 
   // ---- reads ----
 
@@ -142,6 +161,8 @@ class LibraryStore {
 
   std::optional<std::vector<std::uint8_t>> get_blob(std::int64_t model_id,
                                                     const std::string& kind) const;
+  // Every blob of one model, by kind (empty when the model has none or does not exist).
+  BlobMap get_blobs(std::int64_t model_id) const;
   // The kinds stored for one model, sorted.
   std::vector<std::string> blob_kinds(std::int64_t model_id) const;
   // Every model's blob of one kind in one query, ordered by model id; models without
@@ -157,6 +178,9 @@ class LibraryStore {
 
   // Every recorded failure, ordered by path (none for a version 1 library).
   std::vector<FailureRecord> failures() const;
+
+  // The library-level blob of `kind`, or nullopt (always for a library older than version 3).
+  std::optional<std::vector<std::uint8_t>> get_library_blob(const std::string& kind) const;
 
   std::optional<std::string> meta_get(const std::string& key) const;
   std::map<std::string, std::string> meta_all() const;

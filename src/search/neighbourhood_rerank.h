@@ -39,19 +39,66 @@ struct RerankOptions {
 };
 
 // The library side of the re-ranking: every model's nearest neighbours (k + 2 kept, so one
-// can be left out) and the median library distance. Built once per library; owns its arrays;
-// immutable after build, so every const method is safe from several threads at once.
+// can be left out) and the median library distance. Built once per library (or made from a
+// previous version of the library's graph by update(), or read back from its parts); owns its
+// arrays; immutable after build, so every const method is safe from several threads at once.
 class NeighbourhoodGraph {
  public:
   NeighbourhoodGraph() = default;
 
-  // `row(i)` returns the similarities of model i to every model (n values in [0, 1], the
-  // diagonal is ignored). Calls row(0..n-1) in parallel (it must be thread-safe). O(n^2)
-  // similarities in all. Throws InputError for bad options or a row of the wrong size.
-  static NeighbourhoodGraph build(int n, const std::function<std::vector<float>(int)>& row,
-                                  const RerankOptions& options = {});
+  // Similarities of model i to every model (n values in [0, 1], the diagonal ignored).
+  using RowFn = std::function<std::vector<float>(int i)>;
+  // Similarities of model i to models first, first + stride, ... (those < n), in that order:
+  // the pairs the median distance is taken over (see median_pairs()).
+  using StridedRowFn = std::function<std::vector<float>(int i, int first, int stride)>;
+
+  // `row(i)` returns the similarities of model i to every model. Calls row(0..n-1) in
+  // parallel (it must be thread-safe). O(n^2) similarities in all. Throws InputError for bad
+  // options or a row of the wrong size.
+  static NeighbourhoodGraph build(int n, const RowFn& row, const RerankOptions& options = {});
+
+  // What update() did.
+  struct UpdateStats {
+    bool rebuilt = false;   // built from scratch (no usable previous graph, or cheaper so)
+    int rows_scanned = 0;   // models whose full similarity row was computed
+    long long strided_similarities = 0;  // similarities computed for the median alone
+  };
+
+  // The graph of a changed library, equal to build(n, row, options) bit for bit, made from
+  // `previous`, the graph of the library before the change. previous_of[i] (n values) is
+  // model i's position in `previous`, or -1 when it is new or its signature changed; models of
+  // `previous` no position maps to were removed. Both orders must agree: i < j with both
+  // mapped implies previous_of[i] < previous_of[j] (as positions in id order do). Similarities
+  // must be symmetric (row(a)[i] == row(i)[a], as SignatureIndex scans are). Only the
+  // rows of new models and of models that lost a neighbour are scanned in full; the others
+  // merge the new models into their stored neighbours; the median distance is taken again
+  // over its sampled pairs (at most about 2 million similarities: `strided`). Rebuilds from
+  // scratch when `previous` has other options or when that is cheaper. `row` and `strided`
+  // are called in parallel (thread-safe). Throws InputError as build, and for a previous_of of
+  // the wrong size or out of order.
+  static NeighbourhoodGraph update(const NeighbourhoodGraph& previous, const std::vector<int>& previous_of, int n,
+                                   const RowFn& row, const StridedRowFn& strided, const RerankOptions& options = {},
+                                   UpdateStats* stats = nullptr);
+
+  // A graph from its stored parts (as neighbours() etc. gave them). Checks their sizes and
+  // ranges (a neighbour index in [0, n), each row starting with the model itself, similarities
+  // in [0, 1], median > 0); throws InputError for parts that do not fit.
+  static NeighbourhoodGraph from_parts(int n, int kept, std::vector<int> neighbours, std::vector<float> similarities,
+                                       float median_distance, const RerankOptions& options);
+
+  // For row i of a library of n models, the first column of the median's sampled pairs and
+  // the stride between them (columns first, first + stride, ... < n). Sampling is over the
+  // upper triangle only; about 2 million pairs at most.
+  static void median_pairs(int n, int i, int* first, int* stride);
 
   int size() const { return n_; }
+  int kept() const { return kept_; }
+  const RerankOptions& options() const { return options_; }
+  float median_distance() const { return median_distance_; }
+  // n by kept(): each model's neighbours, nearest first, the model itself first (-1: none).
+  const std::vector<int>& neighbours() const { return neighbour_; }
+  // n by kept(): their similarities to the model (1 for itself).
+  const std::vector<float>& similarities() const { return similarity_; }
 
   // Re-ranked scores of a query (n values, higher is better) from its raw similarities to the
   // n library models (`query_similarity`, n values). `exclude` (-1: none) is a model left out
@@ -61,12 +108,18 @@ class NeighbourhoodGraph {
   std::vector<float> rerank(const std::vector<float>& query_similarity, int exclude = -1) const;
 
  private:
+  // Edge weights from the similarities and the median.
+  void finish();
+
   int n_ = 0;
   int kept_ = 0;                        // neighbours stored per row (k + 2, at most n)
   RerankOptions options_;
   float median_distance_ = 1.0f;
   std::vector<int> neighbour_;          // n by kept_, nearest first, the model itself first
+  std::vector<float> similarity_;       // n by kept_, similarity to the row's model
   std::vector<float> weight_;           // n by kept_, unnormalized edge weights
 };
+
+bool operator==(const RerankOptions& a, const RerankOptions& b);
 
 }  // namespace inspire

@@ -132,7 +132,7 @@ TEST_F(IndexerTest, AVersionOneLibraryIsReadAndUpgraded) {
   {  // Downgrade the file by hand: drop the table and the version.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(library().c_str(), &db), SQLITE_OK);
-    EXPECT_EQ(sqlite3_exec(db, "DROP TABLE failures; PRAGMA user_version = 1;", nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, "DROP TABLE failures; DROP TABLE library_blobs; PRAGMA user_version = 1;", nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(db);
   }
   {
