@@ -103,6 +103,14 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
 
   RetrievalScores t3, t2, t3raw;
   std::map<std::string, RetrievalScores> per_class;
+  std::vector<double> pr3_sum, pr2_sum;
+  int pr3_n = 0, pr2_n = 0, hits_kept = 0, misses_kept = 0;
+  auto add_curve = [](std::vector<double>& sum, int& n, const std::vector<double>& c) {
+    if (c.empty()) return;
+    if (sum.empty()) sum.assign(c.size(), 0.0);
+    for (std::size_t k = 0; k < c.size(); ++k) sum[k] += c[k];
+    ++n;
+  };
   double scan_ms_total = 0;
   for (std::size_t qi : picks) {
     const std::string& cls = queries.records[qi].class_name;
@@ -124,13 +132,30 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
       if (which == 0) {
         accumulate(t3, s);
         accumulate(per_class[cls], s);
+        add_curve(pr3_sum, pr3_n, interpolated_precision(ranked, cls, relevant));
+        const bool hit = !ranked.empty() && ranked[0] == cls;
+        int& kept = hit ? hits_kept : misses_kept;
+        if (s.count > 0 && kept < RetrievalEvalResult::kExamples) {
+          ++kept;
+          nlohmann::json top = nlohmann::json::array();
+          for (std::size_t k = 0; k < order.size() && k < 5; ++k) {
+            const auto& m = index.models()[static_cast<std::size_t>(order[k])];
+            top.push_back({{"path", m.path}, {"class", m.class_name}});
+          }
+          res.examples.push_back({{"query", queries.records[qi].path}, {"class", cls}, {"hit", hit}, {"top", top}});
+        }
       } else if (which == 1) {
         accumulate(t2, s);
+        add_curve(pr2_sum, pr2_n, interpolated_precision(ranked, cls, relevant));
       } else {
         accumulate(t3raw, s);
       }
     }
   }
+  for (double& v : pr3_sum) v /= std::max(1, pr3_n);
+  for (double& v : pr2_sum) v /= std::max(1, pr2_n);
+  res.pr_d3 = pr3_sum;
+  res.pr_d2 = pr2_sum;
   res.d3 = finish_mean(t3);
   res.d2 = finish_mean(t2);
   res.d3_raw = o.rerank ? finish_mean(t3raw) : res.d3;
@@ -153,6 +178,8 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
 }
 
 nlohmann::json to_json(const RetrievalEvalResult& r) {
+  std::vector<double> recall_levels;
+  for (std::size_t k = 0; k < r.pr_d3.size(); ++k) recall_levels.push_back(static_cast<double>(k) / static_cast<double>(r.pr_d3.size() - 1));
   nlohmann::json j = {{"nn", r.d3.nn},
                       {"ft", r.d3.ft},
                       {"st", r.d3.st},
@@ -167,7 +194,9 @@ nlohmann::json to_json(const RetrievalEvalResult& r) {
                       {"compare_us", r.compare_us},
                       {"scan_ms", r.scan_ms},
                       {"index_s_per_model", r.index_s_per_model},
-                      {"per_class", r.per_class}};
+                      {"per_class", r.per_class},
+                      {"precision_recall", {{"recall", recall_levels}, {"d3", r.pr_d3}, {"d2", r.pr_d2}}},
+                      {"examples", r.examples}};
   return j;
 }
 

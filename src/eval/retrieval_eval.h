@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -34,6 +35,13 @@ struct RetrievalEvalResult {
                                   // re-ranking), single core
   double index_s_per_model = 0;   // load + retrieval analysis CPU time per model, one thread
   nlohmann::json per_class;       // {"Class": {"nn":..,"ft":..,...}} for D3
+  std::vector<double> pr_d3;      // mean 11-point interpolated precision at recall 0, 0.1, .., 1
+  std::vector<double> pr_d2;      //   (retrieval_metrics.h) of D3 as searched, and of D2
+  // Up to kExamples queries whose first result is of their class ("hit") and as many whose
+  // first result is not ("miss"), in query order: {"query": path, "class", "hit": bool,
+  // "top": [{"path", "class"}, ...5]} for the D3 ranking as searched.
+  nlohmann::json examples = nlohmann::json::array();
+  static constexpr int kExamples = 3;
 };
 
 // Class of each model = its parent folder's name. `library_dir` holds one folder per class

@@ -47,4 +47,24 @@ RetrievalScores finish_mean(const RetrievalScores& t) {
   return m;
 }
 
+std::vector<double> interpolated_precision(const std::vector<std::string>& ranked_classes, const std::string& query_class,
+                                           int relevant_count, int levels) {
+  if (relevant_count <= 0 || levels < 2) return {};
+  // (recall, precision) after each relevant result, then the running maximum from the end.
+  std::vector<std::pair<double, double>> points;
+  int found = 0;
+  for (std::size_t k = 0; k < ranked_classes.size() && found < relevant_count; ++k)
+    if (ranked_classes[k] == query_class) {
+      ++found;
+      points.emplace_back(static_cast<double>(found) / relevant_count, static_cast<double>(found) / static_cast<double>(k + 1));
+    }
+  std::vector<double> out(static_cast<std::size_t>(levels), 0.0);
+  for (int l = 0; l < levels; ++l) {
+    const double r = static_cast<double>(l) / (levels - 1);
+    for (const auto& [recall, precision] : points)
+      if (recall >= r - 1e-12) out[static_cast<std::size_t>(l)] = std::max(out[static_cast<std::size_t>(l)], precision);
+  }
+  return out;
+}
+
 }  // namespace inspire

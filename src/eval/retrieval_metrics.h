@@ -1,5 +1,6 @@
 // Retrieval quality measures of the Princeton Shape Benchmark (Shilane et al. 2004):
-// nearest neighbour, first tier, second tier and discounted cumulative gain.
+// nearest neighbour, first tier, second tier, discounted cumulative gain, and the
+// precision-recall curve.
 #pragma once
 
 #include <string>
@@ -20,6 +21,12 @@ struct RetrievalScores {
 // separate query set). Queries with no relevant results are not scorable: count stays 0.
 RetrievalScores score_ranking(const std::vector<std::string>& ranked_classes, const std::string& query_class,
                               int relevant_count);
+
+// The precision-recall curve of one query: interpolated precision (the best precision at any
+// rank whose recall is at least r) at the `levels` recall levels r = 0, 1/(levels-1), ..., 1
+// (11 levels: the TREC 11-point curve). Empty when relevant_count <= 0 or levels < 2.
+std::vector<double> interpolated_precision(const std::vector<std::string>& ranked_classes, const std::string& query_class,
+                                           int relevant_count, int levels = 11);
 
 // Running mean over queries.
 void accumulate(RetrievalScores& total, const RetrievalScores& one);

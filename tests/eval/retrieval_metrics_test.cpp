@@ -39,3 +39,17 @@ TEST(RetrievalMetrics, MeanOverQueriesAndUnscorable) {
   EXPECT_EQ(m.count, 2);
   EXPECT_DOUBLE_EQ(m.nn, 0.5);
 }
+
+TEST(RetrievalMetrics, InterpolatedPrecisionIsTheBestPrecisionAtOrBeyondEachRecall) {
+  // Relevant at ranks 1 and 4 of 2: (recall 0.5, precision 1), (1.0, 0.5).
+  const auto p = interpolated_precision({"a", "b", "c", "a", "b"}, "a", 2, 11);
+  ASSERT_EQ(p.size(), 11u);
+  EXPECT_DOUBLE_EQ(p[0], 1.0);
+  EXPECT_DOUBLE_EQ(p[5], 1.0);   // recall 0.5
+  EXPECT_DOUBLE_EQ(p[6], 0.5);   // recall 0.6: only the second hit reaches it
+  EXPECT_DOUBLE_EQ(p[10], 0.5);
+  // A relevant model never retrieved leaves the high recall levels at 0.
+  const auto q = interpolated_precision({"b", "a"}, "a", 2, 3);
+  EXPECT_EQ(q, (std::vector<double>{0.5, 0.5, 0.0}));
+  EXPECT_TRUE(interpolated_precision({"a"}, "a", 0).empty());
+}
