@@ -20,8 +20,9 @@ TEST(RetrievalEval, SmallRealDataAboveFloorAndAheadOfD2) {
   EXPECT_EQ(r.library_models, 95);
   EXPECT_EQ(r.failed, 0);
   EXPECT_EQ(r.d3.count, 95);
-  EXPECT_GE(r.d3.nn, 0.60);  // measured 0.68 (5 per class, paper defaults)
-  EXPECT_GE(r.d3.ft, 0.42);  // measured 0.49
+  // Pinned near the figures at b9c28d7 (nn 0.863, ft 0.682; docs/experiments/eval.md).
+  EXPECT_GE(r.d3.nn, 0.84);
+  EXPECT_GE(r.d3.ft, 0.66);
   EXPECT_GT(r.d3.nn, r.d2.nn);
   EXPECT_GT(r.d3.ft, r.d2.ft);
   EXPECT_GT(r.compare_us, 0);

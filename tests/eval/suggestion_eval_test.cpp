@@ -42,18 +42,11 @@ TEST(SuggestionEval, PartCompletionFloorOnAnLpsbSubset) {
   EXPECT_LE(r.hit_at_4, r.hit_at_12);
   EXPECT_GT(r.mean_suggestions, 0.0);
   EXPECT_GT(r.purity, 0.6);
-  // Measured with the defaults: 2026-12-14 hit@12 0.583 (14 of 24), hit@4 0.458, novelty@12
-  // 0.80, purity 0.92; 2026-12-18 hit@12 0.708 (17 of 24), hit@4 0.583 (14 of 24), novelty@12
-  // 0.833; 2026-12-21, the cut query normalized by what is left of it (not by the uncut
-  // model's box), hit@12 0.667 (16 of 24), hit@4 0.583, novelty@12 0.826; then with the query
-  // scale on (SuggestOptions::query_scale) 16 of 24, 14 of 24, 0.823; with the branch split at
-  // 0.06 and the merge at 3.5 (segment_mesh.h) 17 of 24, 14 of 24, 0.830; with the local
-  // removal cue (SuggestOptions::local_removal) at stride 8 16 of 24, 13 of 24, 0.833 (at
-  // stride 6 18 of 24, 15 of 24, 0.854); 2026-12-22, partial_weight 1.45, 17 of 24, 14 of 24,
-  // 0.837 (the same as with 1). The floors are well below that.
-  EXPECT_GE(r.hit_at_12, 0.5) << to_json(r).dump();    // 12 of 24
-  EXPECT_GE(r.hit_at_4, 0.375) << to_json(r).dump();   // 9 of 24
-  EXPECT_GE(r.novelty_at_12, 0.7) << to_json(r).dump();
+  // Pinned to the figures at b9c28d7 (17 / 14 of 24, novelty 0.837), one test of margin each:
+  // a change that costs more fails CI (history: docs/experiments/eval.md).
+  EXPECT_GE(r.hit_at_12, 16.0 / 24) << to_json(r).dump();
+  EXPECT_GE(r.hit_at_4, 13.0 / 24) << to_json(r).dump();
+  EXPECT_GE(r.novelty_at_12, 0.81) << to_json(r).dump();
   std::printf("part completion on the subset: %s\n", to_json(r).dump().c_str());
 }
 
