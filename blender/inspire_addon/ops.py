@@ -332,7 +332,7 @@ def _apply_page(st, page, pictures):
     for s in page:
         it = st.suggestions.add()
         it.library, it.suggestion, it.key = s["library"], s["id"], s["key"]
-        it.label = f"{s.get('class', '')} · {s.get('model_name', '')}, segment {s.get('segment', '')}"
+        it.label = f"{s.get('class', '')} {s.get('model_name', '')} · segment {s.get('segment', '')}"
         it.share, it.score, it.model_rank = s.get("share", 0.0), s.get("score", 0.0), s.get("model_rank", 0)
         if coll is not None and s["key"] in pictures:
             if s["key"] in coll:
@@ -453,7 +453,7 @@ class INSPIRE_OT_discard(_Op, bpy.types.Operator):
             st.suggestions.remove(self.index)
             return "Discarded; no further suggestion from lower-ranked models"
         s.library, s.suggestion, s.key = r["library"], r["id"], r["key"]
-        s.label = f"{r.get('class', '')} · {r.get('model_name', '')}, segment {r.get('segment', '')}"
+        s.label = f"{r.get('class', '')} {r.get('model_name', '')} · segment {r.get('segment', '')}"
         s.share, s.score, s.model_rank, s.feedback, s.added = r.get("share", 0.0), r.get("score", 0.0), r.get("model_rank", 0), "", False
         if not bpy.app.background:
             try:

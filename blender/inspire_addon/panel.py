@@ -35,7 +35,7 @@ class INSPIRE_PT_panel(bpy.types.Panel):
         box = layout.box()
         if st.connected:
             row = box.row()
-            row.label(text=f"Server {st.base}", icon="LINKED")
+            row.label(text=st.base.replace("http://", "").rstrip("/"), icon="LINKED")
             if ops._server["proc"]:
                 row.operator("inspire.stop_server", text="", icon="CANCEL")
             box.label(text=f"Libraries: {st.libraries.replace(',', ', ')}")
@@ -71,17 +71,21 @@ class INSPIRE_PT_panel(bpy.types.Panel):
 
         for i, s in enumerate(st.suggestions):
             card = layout.box()
+            model, _, segment = s.label.partition(" · ")
+            card.label(text=f"[{i + 1}] {model}", icon="CHECKMARK" if s.added else "NONE")
             row = card.row()
             icon = ops.preview_icon(s.key)
             if icon:
-                row.template_icon(icon_value=icon, scale=4.0)
+                row.template_icon(icon_value=icon, scale=5.0)
             info = row.column(align=True)
-            info.label(text=f"[{i + 1}] {s.label}", icon="CHECKMARK" if s.added else "NONE")
-            tag = {"more": "  · more like this", "fewer": "  · fewer like this"}.get(s.feedback, "")
-            info.label(text=f"model {s.model_rank} · {s.share * 100:.0f}% of its model{tag}")
+            info.label(text=segment)
+            info.label(text=f"model {s.model_rank}")
+            info.label(text=f"{s.share * 100:.0f}% of surface")
+            if s.feedback:
+                info.label(text=f"{s.feedback} like this", icon="SORT_ASC" if s.feedback == "more" else "SORT_DESC")
             actions = card.row(align=True)
             actions.operator("inspire.add", text="Add", icon="ADD").index = i
-            op = actions.operator("inspire.feedback", text="More like this")
+            op = actions.operator("inspire.feedback", text="More")
             op.index, op.kind = i, "more"
             op = actions.operator("inspire.feedback", text="Fewer")
             op.index, op.kind = i, "fewer"

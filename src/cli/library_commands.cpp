@@ -172,6 +172,10 @@ void register_library_commands(CLI::App& app, Action& action) {
   search->add_flag("--d2", sa->d2, "Rank by the D2 baseline instead of D3");
   search->add_flag("--no-rerank", sa->no_rerank, "Rank by raw D3 similarity (paper), without the neighbourhood re-ranking");
   search->add_flag("--json", sa->json, "Print JSON");
+  search->footer(
+      "Columns: rank = place in the diversified list (MMR, --lambda); relevance = the model's rank by relevance alone, "
+      "before diversification (D3 re-ranked by shared neighbourhoods; raw D3 with --no-rerank, D2 with --d2); "
+      "similarity = D3 (or D2) signature similarity of the model to the query, 0..1, 1 for identical signatures.");
   search->callback([&action, sa] { action = [sa] { return run_search(*sa); }; });
 }
 

@@ -160,6 +160,15 @@ void register_suggest_commands(CLI::App& app, Action& action) {
   s->add_option("--models", sa->models, "Library models that must give suggestions (paper: 12)")->check(CLI::Range(1, 1000));
   s->add_flag("--no-contact-sheet", sa->no_sheet, "Skip the contact sheet PNG");
   s->add_flag("--json", sa->json, "Print the manifest as JSON");
+  s->footer(
+      "Columns: rank = place on the page (each model's most novel part in retrieval order, then each model's second, "
+      "...; more / fewer like this move parts up or down); id = <model id>.<segment>; score = how much of this part "
+      "the shape already has: the mean correspondence score of the segment's samples with the query, times its "
+      "removal factors (low = clearly missing; not a probability, compare within one query); faces = the part's "
+      "faces. JSON also has novelty = 1 - the segment's mean correspondence over that of its model's best-matched "
+      "segment (0..1, high = novel), share = the part's share of its source model's surface (the percentage on the "
+      "web UI's and the Blender panel's cards) and model_rank = its model's place in the retrieval list (\"model N\" "
+      "on the cards).");
   s->callback([&action, sa] { action = [sa] { return run_suggest(*sa); }; });
 }
 

@@ -116,6 +116,11 @@ try {
     await page.waitForFunction(() => window.__inspire && window.__inspire.ready, null, { timeout: 30000 });
     const st = await page.evaluate(() => ({ sid: window.__inspire.app.sid, q: window.__inspire.state && window.__inspire.state.query }));
     check(st.sid === sid && st.q && st.q.name === 'from-blender.obj', `#session=<id> opens that session (${st.sid})`);
+    // The cards say what their figures are (a tooltip on "model N · P%").
+    await page.click('#btn-new-batch');
+    await page.waitForSelector('#cards .card .rank', { timeout: 120000 });
+    const tip = await page.getAttribute('#cards .card .rank', 'title');
+    check(/place among the library models retrieved/.test(tip) && /share of that model's surface/.test(tip), `card tooltip: "${tip}"`);
     await page.goto('about:blank');
     await page.goto(`${base}#session=${'0'.repeat(32)}`);
     await page.waitForFunction(() => window.__inspire && window.__inspire.ready, null, { timeout: 30000 });

@@ -208,6 +208,8 @@ function makeCard(s, before = null) {
     </div>`;
   el.querySelector('.what').textContent = `${s.class} · ${s.model_name}`;
   el.querySelector('.rank').textContent = `model ${s.model_rank} · ${(s.share * 100).toFixed(0)}%`;
+  el.querySelector('.rank').title = `model ${s.model_rank}: its source model's place among the library models retrieved ` +
+    `for your shape; ${(s.share * 100).toFixed(0)}%: this part's share of that model's surface`;
   el.querySelector('canvas').onclick = () => addSuggestion(s);
   el.querySelector('.add').onclick = () => addSuggestion(s);
   el.querySelector('.more').onclick = () => feedback(s, 'more');
