@@ -2,6 +2,10 @@
 // could not tell what relevance, score or the cards' percentages meant).
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
 #include "cli_util.h"
 
 namespace {
@@ -24,4 +28,19 @@ TEST(HelpText, SuggestExplainsScoreShareAndModelRank) {
   for (const char* s : {"score = how much of this part the shape already has", "share = the part's share of its source model's surface",
                         "model_rank = its model's place in the retrieval list", "novelty = 1 -"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
+}
+
+// The README tells a new user what the tool needs and how its data is read (issue 32).
+TEST(HelpText, ReadmeSaysWhatServeNeedsWhereClassesComeFromAndHowToUseBlender) {
+  std::ifstream f(std::string(INSPIRE_SOURCE_DIR) + "/README.md");
+  const std::string readme((std::istreambuf_iterator<char>(f)), {});
+  ASSERT_FALSE(readme.empty());
+  for (const char* s : {"run `make web` once", "A model's class is the name of the folder that holds it",
+                        "becomes one \"class\" named after the pack", "## What the numbers mean", "**relevance**", "**score**",
+                        "**share**", "## Blender", "docs/images/blender-panel.png", "--report FILE.html", "--up"})
+    EXPECT_NE(readme.find(s), std::string::npos) << s;
+  // The Blender section takes the user there in five numbered steps.
+  const std::string blender = readme.substr(readme.find("## Blender"));
+  for (const char* step : {"\n1. ", "\n2. ", "\n3. ", "\n4. ", "\n5. "}) EXPECT_NE(blender.find(step), std::string::npos) << step;
+  EXPECT_TRUE(std::filesystem::exists(std::string(INSPIRE_SOURCE_DIR) + "/docs/images/blender-panel.png"));
 }
