@@ -323,10 +323,10 @@ def _fetch_page(base, token, sid, libraries, with_previews):
                 pictures[s["key"]] = path
             except (api.ApiError, OSError):
                 pass  # a card without its picture still works
-    return page, pictures
+    return page, pictures, c.session(sid)  # the session: which cards are added or have feedback
 
 
-def _apply_page(st, page, pictures):
+def _apply_page(st, page, pictures, session_state=None):
     st.suggestions.clear()
     coll = _previews["coll"]
     for s in page:
@@ -338,7 +338,7 @@ def _apply_page(st, page, pictures):
             if s["key"] in coll:
                 del coll[s["key"]]
             coll.load(s["key"], pictures[s["key"]], "IMAGE")
-    _mark_cards(st)
+    _mark_cards(st, session_state)
     return f"{len(page)} suggestions"
 
 
@@ -379,8 +379,7 @@ def get_page(st, wait):
         _preview_collection()
     libs = [l for l in st.libraries.split(",") if l]
     if wait:
-        page, pictures = _fetch_page(c.base, c.token, st.session, libs, with_previews)
-        return _apply_page(st, page, pictures)
+        return _apply_page(st, *_fetch_page(c.base, c.token, st.session, libs, with_previews))
     st.busy = True
     st.status = "Getting suggestions…"
 

@@ -177,6 +177,9 @@ def run(st, url, runtime, proc, lib):
     check(r == {"FINISHED"} and st.session, f"sent the hull ({st.status}{err})")
     c = api.Client(st.base, st.token)
     q = c.session(st.session)["query"]
+    from inspire_addon.ops import open_url_for_session
+    check(open_url_for_session(st) == f"{st.base}?token={st.token}#session={st.session}",
+          "Open in browser names this session for the web UI (#session=)")
     check(q and q["faces"] == len(keep), f"the server's query has the hull's {len(keep)} faces")
 
     # ---- suggestions, feedback, discard
@@ -186,6 +189,9 @@ def run(st, url, runtime, proc, lib):
     r, err = op("feedback", index=0, kind="more")
     fb = c.session(st.session)["feedback"]["addon-test"]
     check(r == {"FINISHED"} and fb["more"] and len(st.suggestions) > 0, f"More like this is recorded ({err})")
+    liked = [s.key for s in st.suggestions if s.feedback == "more"]
+    check(liked == [first_key] or (first_key not in [s.key for s in st.suggestions] and not liked),
+          f"the new page marks the liked card ({liked})")
     r, err = op("feedback", index=1, kind="fewer")
     fb = c.session(st.session)["feedback"]["addon-test"]
     check(r == {"FINISHED"} and fb["fewer"], f"Fewer is recorded ({err})")
