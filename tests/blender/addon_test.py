@@ -154,6 +154,14 @@ def run(st, url, runtime, proc, lib):
     empty.select_set(True)
     r, err = op("send")
     check(r == {"CANCELLED"} and "'JustAnEmpty' has no mesh" in err, f"an object without a mesh is a clear error: {err}")
+    flat = bpy.data.objects.new("NoFaces", bpy.data.meshes.new("no-faces"))
+    flat.data.from_pydata([(0, 0, 0), (1, 0, 0)], [(0, 1)], [])
+    scene.collection.objects.link(flat)
+    empty.select_set(False)
+    flat.select_set(True)
+    r, err = op("send")
+    check(r == {"CANCELLED"} and "'NoFaces' has no mesh faces" in err, f"a mesh without faces is a clear error: {err}")
+    flat.select_set(False)
 
     # ---- the query: a library airplane without its wings, moved and turned in the scene
     air = os.path.join(os.environ["INSPIRE_TEST_WORK"], "models", "Airplane")
