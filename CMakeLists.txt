@@ -155,6 +155,11 @@ if(NODE_EXECUTABLE)
   add_test(NAME eval_reports COMMAND ${NODE_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/web/reports.mjs ${CMAKE_BINARY_DIR})
   set_tests_properties(eval_reports PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
+# Indexing on a Slurm cluster (tests/cli/slurm_index_test.sh: a single-node cluster of Debian's
+# munge, slurmctld and slurmd under a temporary folder runs scripts/slurm/index_array.sh).
+# Exit code 77 = skipped, only when Slurm is not installed and CI is unset.
+add_test(NAME slurm_index COMMAND bash ${CMAKE_SOURCE_DIR}/tests/cli/slurm_index_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(slurm_index PROPERTIES LABELS cli SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 # The Blender add-on (blender/inspire_addon) in Blender's background mode against a real
 # `inspire serve` (tests/blender/run_addon_test.sh). 77 = skipped: Blender absent and CI unset.
 add_test(NAME blender_addon COMMAND sh ${CMAKE_SOURCE_DIR}/tests/blender/run_addon_test.sh ${CMAKE_BINARY_DIR})

@@ -68,7 +68,7 @@ class LibraryIndex {
   // Whether load() read the neighbourhood graph stored in the library (false: built here).
   bool graph_stored() const { return graph_stored_; }
   // Empty, or one line saying why load() built the graph instead of reading it, and that
-  // `inspire index` on the library stores it (for a library of more than a few models).
+  // `inspire index` on the library stores it.
   const std::string& graph_note() const { return graph_note_; }
   int size() const { return static_cast<int>(records_.size()); }
   const Signature& d3(int i) const { return d3_[static_cast<std::size_t>(i)]; }
