@@ -80,7 +80,10 @@ MergeResult merge_libraries(const std::vector<fs::path>& inputs, const fs::path&
   if (dir.empty()) dir = ".";
   if (!fs::is_directory(dir, ec))
     throw InputError("library merge: cannot write " + quoted(output) + ": directory " + quoted(dir) + " does not exist");
-  if (output_exists) settle_wal(output);
+  if (output_exists) {
+    { const LibraryStore check = LibraryStore::open(output, OpenMode::kReadOnly); }  // only a library is replaced
+    settle_wal(output);
+  }
 
   MergeResult result;
   result.inputs = static_cast<int>(inputs.size());

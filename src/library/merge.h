@@ -47,7 +47,8 @@ struct MergeResult {
 // twice) into `output`. Refuses, with an InputError whose one line names the files, inputs
 // made with different analysis settings (meta "analysis"; an input without models may have
 // none), an input given twice, an output that exists and is not an input unless
-// options.replace, and an output directory that does not exist. A path in several inputs keeps
+// options.replace, an existing output that is not an Inspire library (never replaced), and an
+// output directory that does not exist. A path in several inputs keeps
 // the copy with the newer indexed_at (listed in conflicts). A failure record is kept when it
 // is newer than every copy of its path. `progress` (optional) sees (models written, total).
 // The output is complete and in place when this returns; on an error it is untouched.

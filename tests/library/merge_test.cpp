@@ -146,6 +146,10 @@ TEST_F(MergeTest, RefusesMismatchedOrRepeatedInputsAndAnOutputInTheWay) {
   MergeOptions replace;
   replace.replace = true;
   EXPECT_EQ(merge_libraries({a}, c, replace).models, 1);
+  { std::ofstream(dir_ / "mesh.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"; }
+  const std::string mesh = test::slurp_bytes(dir_ / "mesh.obj");
+  refused({a}, dir_ / "mesh.obj", "not an Inspire library", replace);  // --replace replaces libraries only
+  EXPECT_EQ(test::slurp_bytes(dir_ / "mesh.obj"), mesh);
   EXPECT_EQ(merge_libraries({a, c, make("d.inspire", {"m4"}, 1000)}, c).models, 2);  // c is an input: merged into it
   EXPECT_EQ(LibraryStore::open(c, OpenMode::kReadOnly).model_count(), 2);
 }
