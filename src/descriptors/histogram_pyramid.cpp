@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -128,9 +129,8 @@ using MinSumFn = std::uint64_t (*)(const std::uint16_t*, const std::uint16_t*, s
 
 MinSumFn resolve_minsum() {
 #if INSPIRE_X86
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2")) return minsum_avx2;
-  if (__builtin_cpu_supports("sse4.1")) return minsum_sse41;
+  if (cpu_features().avx2) return minsum_avx2;
+  if (cpu_features().sse41) return minsum_sse41;
 #endif
   return minsum_scalar;
 }
@@ -207,9 +207,8 @@ using RowsMinSumFn = std::uint64_t (*)(const std::uint16_t*, const std::uint16_t
 
 RowsMinSumFn resolve_rows_minsum() {
 #if INSPIRE_X86
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2")) return rows_minsum_avx2;
-  if (__builtin_cpu_supports("sse4.1")) return rows_minsum_sse41;
+  if (cpu_features().avx2) return rows_minsum_avx2;
+  if (cpu_features().sse41) return rows_minsum_sse41;
 #endif
   return rows_minsum_scalar;
 }

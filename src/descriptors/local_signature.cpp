@@ -1,9 +1,6 @@
 #include "descriptors/local_signature.h"
 
 #include <immintrin.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include <sys/mman.h>
 
@@ -19,34 +16,15 @@
 #include <numeric>
 #include <string>
 
+#include "core/cpu_features.h"
 #include "core/error.h"
+#include "core/parallel_blocks.h"
 
 namespace inspire {
 
 namespace {
 
 bool is_pow2(int v) { return v > 0 && (v & (v - 1)) == 0; }
-
-// Runs fn(begin, end) over [0, n) in blocks, on the calling thread when threads == 1, else in
-// a TBB arena of `threads` (0: default concurrency).
-template <class Fn>
-void parallel_blocks(int n, int threads, int grain, const Fn& fn) {
-  if (n <= 0) return;
-  if (threads == 1 || n <= grain) {
-    fn(0, n);
-    return;
-  }
-  auto body = [&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, n, grain),
-                      [&](const tbb::blocked_range<int>& r) { fn(r.begin(), r.end()); });
-  };
-  if (threads > 1) {
-    tbb::task_arena arena(threads);
-    arena.execute(body);
-  } else {
-    body();
-  }
-}
 
 // Levels of a rows x cols pyramid, finest first, excluding the final 1 x 1 level.
 std::vector<std::pair<int, int>> pyramid_dims(int rows, int cols) {
@@ -379,8 +357,8 @@ __attribute__((target("avx2,fma"))) void map_avx2(const MapParams& m, const floa
 using MapKernel = void (*)(const MapParams&, const float*, const float*, const float*, const float*, int, std::int32_t*,
                            std::int32_t*, std::int32_t*, std::uint8_t*, std::uint8_t*);
 MapKernel pick_map_kernel() {
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return map_avx2;
+  const CpuFeatures& cpu = cpu_features();
+  if (cpu.avx2 && cpu.fma) return map_avx2;
   return map_scalar;
 }
 const MapKernel kMapKernel = pick_map_kernel();
@@ -606,9 +584,9 @@ __attribute__((target("avx512f,avx512bw"))) PartSums sim_avx512(const std::uint1
 }
 
 SimKernel pick_kernel() {
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512f")) return sim_avx512;
-  if (__builtin_cpu_supports("avx2")) return sim_avx2;
+  const CpuFeatures& cpu = cpu_features();
+  if (cpu.avx512bw && cpu.avx512f) return sim_avx512;
+  if (cpu.avx2) return sim_avx2;
   return sim_generic;
 }
 

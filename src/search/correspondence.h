@@ -64,7 +64,6 @@ struct CorrespondenceIndexOptions {
                            // Hellinger; n: 2n + 1 features per histogram value); at most 3
   float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map (1.0 vs 0.8:
                                 // recall 0.968 vs 0.966 on those pairs; 1.2: 0.965)
-  int feature_levels = 0;  // pyramid levels in the feature map, finest first (0: all)
   // Query samples that fit the principal subspaces (<= 0: all; all vs 512: recall 0.973 vs
   // 0.966 at 63 dims, the build 300 vs 170 ms). At 47 dims, `inspire eval correspondence` (64
   // LPSB pairs, one core): all 3000 recall 0.968, build 263 ms; 2048 0.966; 1536 0.965; 1024
