@@ -85,6 +85,11 @@ void transform_mesh(Mesh& mesh, const Eigen::Matrix4f& m) {
     for (Eigen::Index f = 0; f < mesh.F.rows(); ++f) std::swap(mesh.F(f, 1), mesh.F(f, 2));
 }
 
+Mesh transformed_mesh(Mesh mesh, const Eigen::Matrix4f& m) {
+  transform_mesh(mesh, m);
+  return mesh;
+}
+
 float rotation_angle_deg(const Eigen::Matrix3f& a, const Eigen::Matrix3f& b) {
   const Eigen::Matrix3f r = a.transpose() * b;
   const float c = std::clamp((r.trace() - 1.0f) * 0.5f, -1.0f, 1.0f);

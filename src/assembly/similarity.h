@@ -38,6 +38,8 @@ Eigen::Matrix4f parse_transform(const std::string& text, const std::string& what
 // Applies m to every vertex of `mesh`; a matrix with negative determinant (a reflection) also
 // reverses every face's winding so outward faces stay outward.
 void transform_mesh(Mesh& mesh, const Eigen::Matrix4f& m);
+// The same on a copy of `mesh`.
+Mesh transformed_mesh(Mesh mesh, const Eigen::Matrix4f& m);
 Vec3 transform_point(const Eigen::Matrix4f& m, const Vec3& p);
 
 // Angle in degrees of the rotation a^T b (0 when equal).

@@ -195,6 +195,30 @@ TEST(ServerApi, BadRequestsGetJsonErrors) {
   expect_json_error(patch(R"({"transform":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0]})"), 400, "15 numbers");
   expect_json_error(patch(R"({"transform":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,"x"]})"), 400, "non-number");
   expect_json_error(patch(R"({"transform":[1,0,0,0, 0.5,1,0,0, 0,0,1,0, 0,0,0,1]})"), 400, "shear");
+  // A slight shear (5%) is refused too, saying what is wrong.
+  r = patch(R"({"transform":[2,0,0,0, 0.1,2,0,0, 0,0,2,0, 3,4,5,1]})");
+  expect_json_error(r, 400, "slight shear");
+  EXPECT_NE(json::parse(r->body)["error"].get<std::string>().find("shear"), std::string::npos) << r->body;
+  // What the UI sends: three.js Matrix4.elements of parts rotated, uniformly scaled and moved
+  // by the gizmo after round trips through the server's floats (made with the UI's three.js
+  // 0.187: Matrix4.compose of position, quaternion and scale after decompose of the stored one).
+  for (const char* ui : {
+           "[-2.1257243805562496,5.093002483132802,-27.850810844918808,0,23.936226054910144,15.240096632058949,"
+           "0.9599729818605754,0,15.12162033794252,-23.40781569058662,-5.434687672882767,0,33.63231909275055,"
+           "-36.91942012310028,34.501784324645996,1]",
+           "[-0.4285636099126212,-0.17625498567468376,0.1441762092121481,0,0.12078279350365084,0.08453364771095932,"
+           "0.46236884188220684,0,-0.1930391568346239,0.444193211536214,-0.030783787301918993,0,60.556331634521484,"
+           "-14.658641815185547,-9.543148040771484,1]",
+           "[-0.25876430109936455,0.8744928402669536,-0.19857431052725005,0,0.050758985414810075,0.220628015613685,"
+           "0.9054696301965397,0,0.8953172677208875,0.24023737871204703,-0.1087264443692379,0,67.80720520019531,"
+           "-6.216431617736816,0.6110780239105225,1]"}) {
+    r = patch(std::string(R"({"transform":)") + ui + "}");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << ui << ": " << r->body;
+    const json sent = json::parse(ui), back = json::parse(r->body)["part"]["transform"];
+    for (int k = 0; k < 16; ++k)
+      EXPECT_FLOAT_EQ(back[static_cast<std::size_t>(k)].get<float>(), sent[static_cast<std::size_t>(k)].get<float>()) << k;
+  }
   expect_json_error(patch(R"({"transform":[-1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"), 400, "reflection");
   expect_json_error(patch(R"({"transform":[0,0,0,0, 0,0,0,0, 0,0,0,0, 0,0,0,1]})"), 400, "collapse");
   expect_json_error(patch(R"({"transform":[1,0,0,1, 0,1,0,0, 0,0,1,0, 0,0,0,1]})"), 400, "projective row");
