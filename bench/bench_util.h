@@ -1,11 +1,11 @@
-// Helpers shared by the benchmarks (header-only: the bench targets link only the libraries).
+// Helpers shared by the benchmarks (header-only). The benchmarks also link the tests' helpers
+// (tests/test_util.h): test::lpsb_dir() finds the unpacked LPSB data ($INSPIRE_LPSB_DIR, else
+// <build>/data/lpsb).
 #pragma once
 
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
 #include <filesystem>
-#include <optional>
 #include <random>
 
 #include "core/mesh.h"
@@ -13,31 +13,19 @@
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "sdf_samples.h"
+#include "test_util.h"
 
 namespace inspire::bench {
 
-// The unpacked LPSB data: $INSPIRE_LPSB_DIR, else <exe dir>/data/lpsb, else
-// <exe dir>/../build/data/lpsb; nullopt when none holds it.
-inline std::optional<std::filesystem::path> lpsb_dir(const std::filesystem::path& exe_dir) {
-  namespace fs = std::filesystem;
-  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && fs::is_directory(e)) return fs::path(e);
-  for (const fs::path& p : {exe_dir / "data" / "lpsb", exe_dir / ".." / "build" / "data" / "lpsb"})
-    if (fs::is_directory(p / "Airplane")) return p;
-  return std::nullopt;
-}
+using test::lpsb_dir;
 
 // `n` area-uniform samples of a mesh file in the unit cube, with the SDF of the real index step
 // computed on one thread.
 inline SampleSet file_samples(const std::filesystem::path& file, int n = 3000) {
   Mesh mesh = load_mesh(file).mesh;
   normalize_to_unit_cube(mesh);
-  SampleSurfaceOptions so;
-  so.count = n;
-  SampleSet s = sample_surface(mesh, so);
-  ShapeDiameterOptions sdo;
-  sdo.parallel = false;
-  compute_shape_diameter(mesh, s, sdo);
-  return s;
+  return test::sdf_samples(mesh, n);
 }
 
 // A synthetic stand-in for real samples: n points on a closed blob around the cube's centre

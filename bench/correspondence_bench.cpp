@@ -1,5 +1,5 @@
 // Benchmarks of the correspondence stage (BRIEF.md online step 4) on real LPSB shapes when the
-// unpacked library is found (INSPIRE_LPSB_DIR, else <build>/data/lpsb next to this binary),
+// unpacked library is found (bench::lpsb_dir: $INSPIRE_LPSB_DIR, else <build>/data/lpsb),
 // else on synthetic shapes: local signatures of one shape, their decoding from the store, the
 // index build per query (and with borrowed subspaces), one approximate query/model pair, exact all-pairs, and one pair of the
 // cross-model consensus.
@@ -25,10 +25,6 @@ using namespace inspire;
 
 namespace {
 
-fs::path g_exe_dir;
-
-std::optional<fs::path> lpsb_dir() { return inspire::bench::lpsb_dir(g_exe_dir); }
-
 // A synthetic stand-in: a lumpy closed blob with an SDF that varies over it, a third of its
 // normals flipped.
 SampleSet synthetic_samples(int n, std::uint64_t seed) { return bench::blob_samples(n, seed, 0.3f, 0.1f, 3); }
@@ -43,7 +39,7 @@ struct Fixture {
 const Fixture& fixture() {
   static const Fixture f = [] {
     Fixture x;
-    const auto dir = lpsb_dir();
+    const auto dir = bench::lpsb_dir();
     if (dir && fs::exists(*dir / "Airplane" / "61.off") && fs::exists(*dir / "Airplane" / "62.off")) {
       x.query_samples = bench::file_samples(*dir / "Airplane" / "61.off", 3000);
       x.model_samples = bench::file_samples(*dir / "Airplane" / "62.off", 3000);
@@ -178,11 +174,10 @@ BENCHMARK(BM_PairSimilarity)->Unit(benchmark::kNanosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  g_exe_dir = fs::absolute(fs::path(argv[0])).parent_path();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  if (const auto dir = lpsb_dir()) {
+  if (const auto dir = bench::lpsb_dir()) {
     CorrespondenceEvalOptions eo;
     eo.max_queries = 4;
     eo.models_per_query = 2;

@@ -1,5 +1,5 @@
 // Local signatures at index time (BRIEF.md offline step 7): compute_local_signatures on one core
-// for a few real LPSB models (INSPIRE_LPSB_DIR, else <build>/data/lpsb next to this binary),
+// for a few real LPSB models (bench::lpsb_dir: $INSPIRE_LPSB_DIR, else <build>/data/lpsb),
 // else for a synthetic blob; 3000 samples each, SDF from the real step. Read the CPU column: the
 // CPU time per model. Samples and SDF are prepared once, outside the timed loop. Also, per
 // model, the local removal cue's signature sets at its default context (every 8th sample).
@@ -19,10 +19,6 @@ namespace fs = std::filesystem;
 using namespace inspire;
 
 namespace {
-
-fs::path g_exe_dir;
-
-std::optional<fs::path> lpsb_dir() { return inspire::bench::lpsb_dir(g_exe_dir); }
 
 // One model of each of a few classes (fixed choice, so runs compare).
 const std::vector<std::pair<std::string, std::string>> kModels = {
@@ -60,8 +56,7 @@ void BM_LocalSignaturesSubsample(benchmark::State& st, SampleSet samples, int st
 }  // namespace
 
 int main(int argc, char** argv) {
-  g_exe_dir = fs::absolute(fs::path(argv[0])).parent_path();
-  const auto dir = lpsb_dir();
+  const auto dir = bench::lpsb_dir();
   int registered = 0;
   if (dir)
     for (const auto& [cls, id] : kModels) {

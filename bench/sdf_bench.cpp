@@ -1,7 +1,7 @@
 // Shape diameter function benchmarks: BVH build, ray batch modes, and the full SDF of 3000
 // samples x 30 rays on real models of the labeled PSB, on ONE core (TBB limited to 1 thread).
 //
-// Models: $INSPIRE_LPSB or <source>/build/data/lpsb (Armadillo/281.off, 50.5k faces;
+// Models: bench::lpsb_dir ($INSPIRE_LPSB_DIR, else <build>/data/lpsb) (Armadillo/281.off, 50.5k faces;
 // Cup/21.off, 30.4k faces; Chair/101.off, 17.0k faces). Run:
 //   build-x/sdf_bench [--benchmark_filter=...]
 #include <benchmark/benchmark.h>
@@ -19,6 +19,7 @@
 #include "geometry/ray_scene.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "bench_util.h"
 
 #include <Eigen/Geometry>
 
@@ -27,11 +28,6 @@ namespace fs = std::filesystem;
 using namespace inspire;
 
 namespace {
-
-fs::path lpsb_root() {
-  if (const char* e = std::getenv("INSPIRE_LPSB")) return e;
-  return fs::path(__FILE__).parent_path().parent_path() / "build" / "data" / "lpsb";
-}
 
 const char* kModels[] = {"Armadillo/281.off", "Cup/21.off", "Chair/101.off"};
 
@@ -46,7 +42,9 @@ Model* model(int i) {
   static std::map<int, std::unique_ptr<Model>> cache;
   auto& m = cache[i];
   if (!m) {
-    const fs::path p = lpsb_root() / kModels[i];
+    const auto dir = bench::lpsb_dir();
+    if (!dir) return nullptr;
+    const fs::path p = *dir / kModels[i];
     if (!fs::exists(p)) return nullptr;
     m = std::make_unique<Model>();
     m->mesh = load_mesh(p).mesh;
@@ -60,7 +58,7 @@ Model* model(int i) {
 bool setup(benchmark::State& state, Model*& m) {
   m = model(static_cast<int>(state.range(0)));
   if (!m) {
-    state.SkipWithError("model not found; set INSPIRE_LPSB");
+    state.SkipWithError("model not found; set INSPIRE_LPSB_DIR");
     return false;
   }
   state.SetLabel(std::string(kModels[state.range(0)]) + " " + std::to_string(m->mesh.num_faces()) + " faces");

@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
   // Without a folder (as `make bench` runs it): the unpacked LPSB data, when there is one.
   std::optional<fs::path> data;
   if (argc >= 2 && argv[1][0] != '-') data = argv[1];
-  else data = inspire::bench::lpsb_dir(fs::absolute(fs::path(argv[0])).parent_path());
+  else data = inspire::bench::lpsb_dir();
   if (!data) {
     std::fprintf(stderr, "usage: %s [<data dir>] [--cache DIR] [--per-model] (no LPSB data found; skipped)\n", argv[0]);
     return 0;

@@ -2,7 +2,8 @@
 // shapes of one model, and a scan of 1,193 stored D3 signatures (the paper's library size; brief
 // targets: compare <= 5 us, scan <= 10 ms, one core).
 //
-// Uses real shapes from the labeled library (build/data/lpsb, or $INSPIRE_LPSB) when present:
+// Uses real shapes from the labeled library (bench::lpsb_dir: $INSPIRE_LPSB_DIR, else
+// <build>/data/lpsb) when present:
 // loaded, normalized to the unit cube, 3000 samples, real SDF. Otherwise a synthetic shape.
 // Also reports level-0 occupancy (share of non-zero D3 bins) and blob sizes as counters.
 #include <algorithm>
@@ -22,18 +23,12 @@
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
 #include "suggest/segment_signature.h"
+#include "bench_util.h"
 
 namespace inspire {
 namespace {
 
 namespace fs = std::filesystem;
-
-fs::path lpsb_root() {
-  if (const char* e = std::getenv("INSPIRE_LPSB")) return e;
-  for (const char* p : {"build/data/lpsb", "../build/data/lpsb", "/work/main/build/data/lpsb"})
-    if (fs::is_directory(p)) return p;
-  return {};
-}
 
 SampleSet synthetic_samples(int n, std::uint64_t seed) {
   // Points on a few boxes' worth of surface with a smooth SDF-like field.
@@ -55,17 +50,9 @@ SampleSet synthetic_samples(int n, std::uint64_t seed) {
 const std::vector<SampleSet>& shapes() {
   static const std::vector<SampleSet> all = [] {
     std::vector<SampleSet> out;
-    const fs::path root = lpsb_root();
-    if (!root.empty()) {
-      std::vector<fs::path> classes;
-      for (const auto& e : fs::directory_iterator(root))
-        if (e.is_directory()) classes.push_back(e.path());
-      std::sort(classes.begin(), classes.end());
-      for (const fs::path& c : classes) {
-        std::vector<fs::path> offs;
-        for (const auto& e : fs::directory_iterator(c))
-          if (e.path().extension() == ".off") offs.push_back(e.path());
-        std::sort(offs.begin(), offs.end());
+    if (const auto dir = bench::lpsb_dir()) {
+      for (const fs::path& c : test::class_folders(*dir)) {
+        const std::vector<fs::path> offs = test::off_models(c);
         if (offs.empty()) continue;
         try {
           Mesh m = load_mesh(offs.front()).mesh;
@@ -151,11 +138,17 @@ void BM_D3CompareFloat(benchmark::State& state) {
 }
 BENCHMARK(BM_D3CompareFloat)->Unit(benchmark::kMicrosecond);
 
-void BM_D3Scan1193(benchmark::State& state) {
-  const auto& sigs = d3_signatures();
+// The paper's library size in signatures, `sigs` over and over.
+SignatureIndex index_of_1193(const std::vector<Signature>& sigs) {
   SignatureIndex index;
   for (int i = 0; i < 1193; ++i) index.add(sigs[static_cast<size_t>(i) % sigs.size()]);
   index.commit();
+  return index;
+}
+
+void BM_D3Scan1193(benchmark::State& state) {
+  const auto& sigs = d3_signatures();
+  const SignatureIndex index = index_of_1193(sigs);
   std::vector<float> out(1193);
   for (auto _ : state) {
     index.scan(sigs[0], out.data());
@@ -169,9 +162,7 @@ BENCHMARK(BM_D3Scan1193)->Unit(benchmark::kMillisecond);
 void BM_D2Scan1193(benchmark::State& state) {
   std::vector<Signature> sigs;
   for (const SampleSet& s : shapes()) sigs.push_back(d2_signature(s));
-  SignatureIndex index;
-  for (int i = 0; i < 1193; ++i) index.add(sigs[static_cast<size_t>(i) % sigs.size()]);
-  index.commit();
+  const SignatureIndex index = index_of_1193(sigs);
   std::vector<float> out(1193);
   for (auto _ : state) {
     index.scan(sigs[0], out.data());

@@ -83,6 +83,7 @@ std::optional<std::filesystem::path> lpsb_dir() {
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);
   namespace fs = std::filesystem;
+  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && *e && fs::is_directory(e)) return fs::path(e);
   const fs::path out = fs::path(INSPIRE_BINARY_DIR) / "data";
   const fs::path dir = out / "lpsb";
   if (fs::exists(dir / "Airplane")) return dir;
@@ -105,6 +106,23 @@ std::optional<std::filesystem::path> lpsb_dir() {
   return dir;
 }
 
+std::vector<std::filesystem::path> class_folders(const std::filesystem::path& library) {
+  std::vector<std::filesystem::path> classes;
+  for (const auto& e : std::filesystem::directory_iterator(library))
+    if (e.is_directory()) classes.push_back(e.path());
+  std::sort(classes.begin(), classes.end());
+  return classes;
+}
+
+std::vector<std::filesystem::path> off_models(const std::filesystem::path& class_folder) {
+  std::vector<std::filesystem::path> meshes;
+  if (!std::filesystem::is_directory(class_folder)) return meshes;
+  for (const auto& e : std::filesystem::directory_iterator(class_folder))
+    if (e.path().extension() == ".off") meshes.push_back(e.path());
+  std::sort(meshes.begin(), meshes.end());
+  return meshes;
+}
+
 std::optional<std::filesystem::path> lpsb_subset(int per_class) {
   namespace fs = std::filesystem;
   const auto dir = lpsb_dir();
@@ -112,15 +130,8 @@ std::optional<std::filesystem::path> lpsb_subset(int per_class) {
   const fs::path out = fs::path(INSPIRE_BINARY_DIR) / "data" / ("lpsb_subset_" + std::to_string(per_class) + "_" +
                                                                 std::to_string(::getpid()));
   fs::remove_all(out);
-  std::vector<fs::path> classes;
-  for (const auto& e : fs::directory_iterator(*dir))
-    if (e.is_directory()) classes.push_back(e.path());
-  std::sort(classes.begin(), classes.end());
-  for (const fs::path& c : classes) {
-    std::vector<fs::path> meshes;
-    for (const auto& e : fs::directory_iterator(c))
-      if (e.path().extension() == ".off") meshes.push_back(e.path());
-    std::sort(meshes.begin(), meshes.end());
+  for (const fs::path& c : class_folders(*dir)) {
+    const std::vector<fs::path> meshes = off_models(c);
     fs::create_directories(out / c.filename());
     for (int k = 0; k < per_class && k < static_cast<int>(meshes.size()); ++k) {
       const fs::path& m = meshes[static_cast<std::size_t>(k)];

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <vector>
 
 #include "core/mesh.h"
 
@@ -15,9 +16,14 @@ Mesh make_box(const Vec3& lo, const Vec3& hi);
 Mesh make_sphere(const Vec3& c, float r, int subdiv);
 // Concatenates b onto a (a soup of both), keeping face_node per part.
 Mesh merge(const Mesh& a, const Mesh& b);
-// The unpacked labeled library (build/data/lpsb), unpacking ../shared/data/lpsb-dev.tar.zst
-// into the build tree when needed; nullopt when the archive is absent.
+// The unpacked labeled library, for the tests and the benchmarks: $INSPIRE_LPSB_DIR when it
+// names a folder, else build/data/lpsb, unpacking ../shared/data/lpsb-dev.tar.zst into the
+// build tree when needed; nullopt when neither is there. Thread-safe.
 std::optional<std::filesystem::path> lpsb_dir();
+// The class folders of a library folder (one sub-folder of models per class), sorted by name.
+std::vector<std::filesystem::path> class_folders(const std::filesystem::path& library);
+// The .off models of a class folder, sorted by file name (none when it does not exist).
+std::vector<std::filesystem::path> off_models(const std::filesystem::path& class_folder);
 // A folder of symbolic links to the first `per_class` models of every class of the labeled
 // library (with their label files and segmentations), for small real-data checks; nullopt
 // when the data is absent.

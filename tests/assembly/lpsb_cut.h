@@ -1,5 +1,5 @@
 // Shared by the assembly tests and bench/assembly_bench.cpp (header-only: it needs only the io
-// and sampling libraries): an LPSB model cut in two by its part labels (the query is every face
+// and sampling libraries and the tests' helpers): an LPSB model cut in two by its part labels (the query is every face
 // but one label's, the part is that label's faces). eval/labeled_model (read_face_labels) is not
 // linked into the assembly tests, so the labels file is read here, the one copy of it.
 #pragma once
@@ -16,6 +16,7 @@
 #include "io/export_mesh.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "test_util.h"
 
 namespace inspire::test {
 
@@ -46,11 +47,7 @@ inline std::vector<int> read_lpsb_labels(const std::filesystem::path& off, int f
 // The first model (by file name) of `cls`, cut at the label whose area share is closest to
 // `share` (between 3% and 50%).
 inline std::optional<LpsbCut> lpsb_cut(const std::filesystem::path& dir, const std::string& cls, double share = 0.2) {
-  std::vector<std::filesystem::path> offs;
-  if (!std::filesystem::exists(dir / cls)) return std::nullopt;
-  for (const auto& e : std::filesystem::directory_iterator(dir / cls))
-    if (e.path().extension() == ".off") offs.push_back(e.path());
-  std::sort(offs.begin(), offs.end());
+  const std::vector<std::filesystem::path> offs = off_models(dir / cls);
   if (offs.empty()) return std::nullopt;
   LpsbCut c;
   c.name = cls + "/" + offs.front().filename().string();

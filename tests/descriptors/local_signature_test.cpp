@@ -13,6 +13,7 @@
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "sdf_samples.h"
 #include "test_util.h"
 
 namespace inspire {
@@ -24,16 +25,7 @@ Mesh two_parts() {
                      test::make_sphere(Vec3(0.75f, 0.5f, 0.5f), 0.2f, 3));
 }
 
-SampleSet samples_of(const Mesh& m, int n, std::uint64_t seed = 1) {
-  SampleSurfaceOptions so;
-  so.count = n;
-  so.seed = seed;
-  SampleSet s = sample_surface(m, so);
-  ShapeDiameterOptions sdo;
-  sdo.parallel = false;
-  compute_shape_diameter(m, s, sdo);
-  return s;
-}
+SampleSet samples_of(const Mesh& m, int n, std::uint64_t seed = 1) { return test::sdf_samples(m, n, seed); }
 
 // Flips the stored normal of a random third of the samples (a polygon soup's flipped faces).
 SampleSet flip_some(SampleSet s, std::uint64_t seed, std::vector<bool>* flipped = nullptr) {

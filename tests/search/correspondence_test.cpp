@@ -11,19 +11,14 @@
 #include "geometry/normalize.h"
 #include "io/load_mesh.h"
 #include "sampling/sample_surface.h"
+#include "sdf_samples.h"
 #include "test_util.h"
 
 namespace inspire {
 namespace {
 
 LocalSignatures signatures_of(const Mesh& mesh, int n, std::uint64_t seed) {
-  SampleSurfaceOptions so;
-  so.count = n;
-  so.seed = seed;
-  SampleSet s = sample_surface(mesh, so);
-  ShapeDiameterOptions sdo;
-  sdo.parallel = false;
-  compute_shape_diameter(mesh, s, sdo);
+  const SampleSet s = test::sdf_samples(mesh, n, seed);
   LocalSignatureOptions lo;
   lo.threads = 1;
   return compute_local_signatures(s, lo).signatures;
