@@ -1,6 +1,7 @@
 // End-to-end test of the web UI in real headless Chromium (Debian's /usr/bin/chromium driven by
 // playwright-core): load a query, wait for suggestions, add one, move it with the gizmo, glue,
-// add a second, discard one and see its replacement, more-like-this, new batch, undo / redo,
+// add a second, discard one and see its replacement, more-like-this, new batch (the cards' and
+// the removed part's GPU resources released: window.__inspire.memory()), undo / redo,
 // export (GLB loads back in three.js; OBJ and FBX are checked), an unreadable file, the watched
 // folder, and the banner when the server goes away. Access: the page is opened with the URL the
 // server prints (?token=), which it trades for an HttpOnly SameSite=Strict cookie and leaves the
@@ -175,6 +176,7 @@ try {
   const cards0 = await ui(() => window.__inspire.cardKeys());
   check(cards0.length >= 2, `suggestions arrived (${cards0.length} cards; first seen when ${firstCount} were in)`);
   check((await ui(() => window.__inspire.state.query.name)) === 'wingless-airplane.obj', 'query loaded from the file');
+  const thumbsAtFirst = (await ui(() => window.__inspire.memory())).thumbs;  // what the card renderer keeps for itself
   await snap('query-and-suggestions');
 
   // 2. add a suggestion by its number key: the artist picks the first airplane part on the page
@@ -249,13 +251,36 @@ try {
   await waitBatch(b);
   check((await ui(() => window.__inspire.cardKeys())).length > 0, 'new batch for the composite has suggestions');
   await snap('new-batch');
+  // Cards replaced three times by now: the card renderer keeps no geometry or texture of any of
+  // them (none of any card; its own, e.g. three.js's lookup textures, as after the first page).
+  const mem = await ui(() => window.__inspire.memory());
+  check(mem.thumbs.geometries === 0 && mem.thumbs.textures === thumbsAtFirst.textures,
+    `the card renderer holds no card's resources after the cards were replaced (${JSON.stringify(mem.thumbs)}, ` +
+    `first page ${JSON.stringify(thumbsAtFirst)}; ${mem.sources} source models cached)`);
 
-  // 9. undo / redo
+  // 9. undo / redo; the part that undo takes away gives back its geometry and material
+  const frames = () => ui(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
+  await frames();
+  const geometries2 = (await ui(() => window.__inspire.memory())).viewer.geometries;
+  await ui(() => {
+    const v = window.__inspire.viewer;
+    const last = v.parts.get(Math.max(...v.parts.keys())).mesh;
+    window.__released = { geometry: false, material: false };
+    last.geometry.addEventListener('dispose', () => { window.__released.geometry = true; });
+    last.material.addEventListener('dispose', () => { window.__released.material = true; });
+  });
   await page.keyboard.press('Control+z');
-  await page.waitForFunction(() => window.__inspire.state.parts.length === 1, null, { timeout: 30000 });
+  await page.waitForFunction(() => window.__inspire.state.parts.length === 1 && window.__inspire.viewer.parts.size === 1, null, { timeout: 30000 });
+  await frames();
+  const released = await ui(() => window.__released);
+  const geometries1 = (await ui(() => window.__inspire.memory())).viewer.geometries;
+  check(released.geometry && released.material && geometries1 < geometries2,
+    `undo disposed the removed part's geometry and material (viewer geometries ${geometries2} -> ${geometries1})`);
   await page.keyboard.press('Control+Shift+z');
-  await page.waitForFunction(() => window.__inspire.state.parts.length === 2, null, { timeout: 30000 });
-  check(true, 'undo removed the second part, redo brought it back');
+  await page.waitForFunction(() => window.__inspire.state.parts.length === 2 && window.__inspire.viewer.parts.size === 2, null, { timeout: 30000 });
+  await frames();
+  const geometriesBack = (await ui(() => window.__inspire.memory())).viewer.geometries;
+  check(geometriesBack === geometries2, `undo removed the second part, redo brought it back (viewer geometries back to ${geometriesBack})`);
 
   // 10. export: GLB loads back in three.js; OBJ and FBX are well formed
   for (const fmt of ['glb', 'obj', 'fbx']) {

@@ -32,7 +32,8 @@ const app = {
   order: [],               // keys in display order
   stream: null,
   batch: { running: false, done: 0, models: 0, count: 0, modelsPerPage: 12, seen: 0, finished: 0 },
-  sources: new Map(),      // "lib|model" -> Promise<BufferGeometry>
+  sources: new Map(),      // "lib|model" -> Promise<BufferGeometry>, models of this batch's cards
+  oldSources: new Map(),   // the same for the previous batch (reused when a model comes again)
   queryVersion: -1,
   partSeq: new Map(),
   watch: { enabled: false, files: new Map() },
@@ -88,9 +89,7 @@ async function applyState(st) {
   if (st.query && st.query.version !== app.queryVersion) {
     app.queryVersion = st.query.version;
     const { buffer } = await api.bytes(`api/sessions/${app.sid}/query/mesh`);
-    const keepParts = new Map(viewer.parts);
     viewer.setQuery(decodeMesh(buffer));
-    keepParts.clear();
     $('#drop-hint').hidden = true;
   }
   const ids = new Set(st.parts.map((p) => p.id));
@@ -162,6 +161,10 @@ async function followWatched(name) {
 // ---------------------------------------------------------------- suggestions
 function sourceGeometry(library, modelId) {
   const key = `${library}|${modelId}`;
+  if (!app.sources.has(key) && app.oldSources.has(key)) {
+    app.sources.set(key, app.oldSources.get(key));
+    app.oldSources.delete(key);
+  }
   if (!app.sources.has(key)) {
     const p = api.bytes(`api/libraries/${encodeURIComponent(library)}/models/${modelId}/mesh`).then(({ buffer }) => decodeMesh(buffer));
     p.catch(() => app.sources.delete(key));
@@ -170,10 +173,14 @@ function sourceGeometry(library, modelId) {
   return app.sources.get(key);
 }
 
+// The cards go; the source models of the batch before them (not shown again since) are let go.
 function clearCards() {
   app.cards.clear();
   app.order = [];
   $('#cards').replaceChildren();
+  for (const p of app.oldSources.values()) p.then((g) => g.dispose()).catch(() => {});
+  app.oldSources = app.sources;
+  app.sources = new Map();
 }
 
 function container(library) {
@@ -529,6 +536,9 @@ window.__inspire = {
   get state() { return app.state; },
   cardKeys: () => [...document.querySelectorAll('#cards .card')].map((e) => e.dataset.key),
   partScreen: (id) => viewer.screenPosition(id),
+  // What the two WebGL renderers hold (geometries, textures) and the source models cached.
+  memory: () => ({ viewer: { ...viewer.renderer.info.memory }, thumbs: { ...thumbs.renderer.info.memory },
+    sources: app.sources.size + app.oldSources.size }),
   async parseGLB(buffer) {
     const gltf = await new GLTFLoader().parseAsync(buffer, '');
     let meshes = 0, triangles = 0;

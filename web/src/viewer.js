@@ -4,6 +4,19 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { TransformControls } from 'three/examples/jsm/controls/TransformControls.js';
 
+// Frees what an object and its descendants hold on the GPU: geometries, materials and the
+// materials' textures. Objects disposed here must not be drawn again.
+export function disposeObject(root) {
+  root.traverse((o) => {
+    if (o.geometry) o.geometry.dispose();
+    const materials = Array.isArray(o.material) ? o.material : (o.material ? [o.material] : []);
+    for (const m of materials) {
+      for (const v of Object.values(m)) if (v && v.isTexture) v.dispose();
+      m.dispose();
+    }
+  });
+}
+
 export const COLORS = { query: 0x3cb44b, part: 0x3f6fe8, partSelected: 0x6f98ff, suggestion: 0xe0443a, source: 0x9aa3b5 };
 
 export class Viewer {
@@ -81,7 +94,7 @@ export class Viewer {
   }
 
   setQuery(geometry) {
-    if (this.query) { this.scene.remove(this.query); this.query.geometry.dispose(); }
+    if (this.query) { this.scene.remove(this.query); disposeObject(this.query); }
     this.query = new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({ color: COLORS.query, flatShading: true, roughness: 0.6, side: THREE.DoubleSide }));
     this.query.name = 'query';
     this.scene.add(this.query);
@@ -126,7 +139,7 @@ export class Viewer {
     if (!p) return;
     if (this.selected === id) this.select(null);
     this.scene.remove(p.mesh);
-    p.mesh.geometry.dispose();
+    disposeObject(p.mesh);
     this.parts.delete(id);
   }
 
@@ -195,6 +208,8 @@ export class Thumbnailer {
   }
 
   // Draws the source model faintly (and as faint edges) with the segment in red into `canvas`.
+  // Holds nothing on the GPU afterwards: both geometries are released from it (they stay usable,
+  // and are uploaded again when drawn again), so cards cost only their 2D canvas.
   draw(canvas, sourceGeometry, segmentGeometry, view = { azimuth: 0.7, elevation: 0.45 }) {
     const group = new THREE.Group();
     const src = new THREE.Mesh(sourceGeometry, this.sourceMat);
@@ -216,5 +231,7 @@ export class Thumbnailer {
     canvas.getContext('2d').drawImage(this.renderer.domElement, 0, 0);
     this.scene.remove(group);
     edges.geometry.dispose();
+    segmentGeometry.dispose();
+    sourceGeometry.dispose();
   }
 }
