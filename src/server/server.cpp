@@ -23,7 +23,6 @@
 #include "io/load_mesh.h"
 #include "server/access_guard.h"
 #include "server/card_preview.h"
-#include "server/card_preview.h"
 #include "server/mesh_codec.h"
 #include "server/part_ops.h"
 #include "server/session.h"
@@ -385,11 +384,6 @@ struct Server::Impl {
 
 void Server::Impl::routes() {
   auto& h = *http;
-  register_card_preview_route(h, [this](const std::string& n) -> const SuggestionLibrary* {
-    for (const auto& l : libs)
-      if (l->name == n) return l->sugg.get();
-    return nullptr;
-  });
   register_card_preview_route(h, [this](const std::string& n) -> const SuggestionLibrary* {
     for (const auto& l : libs)
       if (l->name == n) return l->sugg.get();
