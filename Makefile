@@ -1,7 +1,6 @@
 # Inspire: `make demo` and `make test` are the two entry points (see README.md).
 BUILD ?= build
 JOBS ?= $(shell nproc)
-DATA_TAR := ../shared/data/lpsb-dev.tar.zst
 APT_PACKAGES := build-essential cmake ninja-build pkg-config zstd \
   libassimp-dev libembree-dev libeigen3-dev libnanoflann-dev libtbb-dev libsqlite3-dev \
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libqhull-dev \
@@ -31,11 +30,14 @@ configure: deps $(BUILD)/build.ninja
 build: configure
 	cmake --build $(BUILD) -j $(JOBS)
 
-# Unpacks the shared labeled library into the build tree (never into the repository).
-data: $(BUILD)/data/lpsb/.unpacked
-$(BUILD)/data/lpsb/.unpacked:
-	@if [ -f $(DATA_TAR) ]; then mkdir -p $(BUILD)/data && tar --zstd -xf $(DATA_TAR) -C $(BUILD)/data && touch $@; \
-	else echo "data: $(DATA_TAR) is absent; real-data tests will be skipped"; fi
+# Unpacks the shared data sets into the build tree (never into the repository): the labeled
+# library, the broad collection and the game assets (tests of the loader read every file of them).
+SHARED_DATA := ../shared/data
+data: $(BUILD)/data/lpsb/.unpacked $(BUILD)/data/shapes/.unpacked $(BUILD)/data/assets/.unpacked
+$(BUILD)/data/%/.unpacked:
+	@tar_file=$(SHARED_DATA)/$(if $(filter assets,$*),assets-cc0,$*-dev).tar.zst; \
+	if [ -f $$tar_file ]; then mkdir -p $(BUILD)/data && tar --zstd -xf $$tar_file -C $(BUILD)/data && touch $@; \
+	else echo "data: $$tar_file is absent; the tests that need it will be skipped"; fi
 
 # The web UI (web/: three.js + Vite), built into the build tree; node modules only from the
 # committed package-lock.json.
