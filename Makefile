@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 APT_PACKAGES := build-essential cmake ninja-build pkg-config zstd \
   libassimp-dev libembree-dev libeigen3-dev libnanoflann-dev libtbb-dev libsqlite3-dev \
   nlohmann-json3-dev libcpp-httplib-dev libcli11-dev libqhull-dev \
-  libmaxflow-dev libgtest-dev libgmock-dev libbenchmark-dev libosmesa6-dev libstb-dev libcgal-dev \
+  libmaxflow-dev libpugixml-dev libgtest-dev libgmock-dev libbenchmark-dev libosmesa6-dev libstb-dev libcgal-dev \
   chromium blender slurmctld slurmd slurm-client munge
 
 .PHONY: all deps configure build test demo bench data clean web loadtest fuzz fuzz-deps

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/printable.h"
 #include "io/companion_io.h"
+#include "io/collada_checks.h"
 #include "io/header_checks.h"
 #include "io/off_reader.h"
 #include "io/ply_reader.h"
@@ -248,6 +249,7 @@ LoadMeshResult parse_mesh_file(const fs::path& path, const LoadMeshOptions& opti
                        "'; it reads OBJ, FBX, glTF/GLB, PLY, STL, OFF, DAE and 3DS)");
     } else {
       check_mesh_header(ext, head, size);
+      if (ext == "dae") check_collada(read_whole(path, size));
       result = parse_with_assimp(path, ext, options);
     }
   } catch (const InputError& e) {
