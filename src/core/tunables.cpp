@@ -101,12 +101,6 @@ void Tunables::set_all(const std::vector<std::string>& assignments) {
   for (const std::string& a : assignments) set(a);
 }
 
-std::vector<std::string> Tunables::current() const {
-  std::vector<std::string> out;
-  for (const auto& e : entries_) out.push_back(e.name + "=" + e.value());
-  return out;
-}
-
 std::string Tunables::help() const {
   std::string out;
   for (const auto& e : entries_) out += "  " + e.name + " (" + e.value() + "): " + e.meaning + "\n";

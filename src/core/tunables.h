@@ -34,8 +34,6 @@ class Tunables {
   void set_all(const std::vector<std::string>& assignments);
 
   const std::vector<Entry>& entries() const { return entries_; }
-  // "name=value" for every entry, in order (what a run was made with).
-  std::vector<std::string> current() const;
   // The entries as help text: one line each, "name (default value): meaning".
   std::string help() const;
 

@@ -4,11 +4,19 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "library/indexer.h"
 
 namespace inspire {
 
 std::filesystem::path labels_path_for(const std::filesystem::path& mesh) {
   return mesh.parent_path() / (mesh.stem().string() + "_labels.txt");
+}
+
+std::vector<std::filesystem::path> labeled_mesh_files(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> out;
+  for (const std::filesystem::path& f : collect_mesh_files({dir}))
+    if (std::filesystem::exists(labels_path_for(f))) out.push_back(f);
+  return out;
 }
 
 FaceLabels read_face_labels(const std::filesystem::path& file, int faces) {

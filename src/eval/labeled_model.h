@@ -20,4 +20,7 @@ FaceLabels read_face_labels(const std::filesystem::path& labels_file, int faces)
 // The labels file beside a mesh: <stem>_labels.txt.
 std::filesystem::path labels_path_for(const std::filesystem::path& mesh);
 
+// The mesh files under `dir` (recursively, in collect_mesh_files order) that have a labels file.
+std::vector<std::filesystem::path> labeled_mesh_files(const std::filesystem::path& dir);
+
 }  // namespace inspire

@@ -216,63 +216,140 @@ std::vector<int> split_branches(const SampleGraph& g, const std::vector<int>& cl
   return out;
 }
 
-ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph& local, const std::vector<int>& clusters,
-                                     const ConvexityMergeOptions& o, const RayScene* scene) {
-  ConvexityMergeResult r;
-  r.cluster = clusters;
-  const int n = local.num_nodes;
-  if (n == 0) return r;
-  int L = absorb_small_clusters(local, r.cluster, o.min_cluster_samples);
-  const MatX3f& P = samples.P;
-  const bool has_sdf = static_cast<int>(samples.sdf.size()) == n;
-  const MatX3f* N = (o.facing && samples.N.rows() == n) ? &samples.N : nullptr;
+namespace {
 
-  std::vector<std::vector<int>> members(static_cast<size_t>(L));
-  for (int i = 0; i < n; ++i) members[static_cast<size_t>(r.cluster[static_cast<size_t>(i)])].push_back(i);
-  std::vector<double> conc(static_cast<size_t>(L)), sdf_sum(static_cast<size_t>(L), 0.0);
-  // Per cluster: its even subsample, and the vertices of that subsample's hull (the hull of a
-  // union of subsamples is the hull of the union of their hull vertices: a few dozen points).
-  std::vector<std::vector<int>> sub(static_cast<size_t>(L)), hull_vertices(static_cast<size_t>(L));
-  auto refresh = [&](int c) {
-    sub[static_cast<size_t>(c)] = subsample(members[static_cast<size_t>(c)], o.max_hull_points);
-    conc[static_cast<size_t>(c)] = concavity_of(P, sub[static_cast<size_t>(c)], N, nullptr, &hull_vertices[static_cast<size_t>(c)]);
-  };
-  for (int c = 0; c < L; ++c) {
-    refresh(c);
-    if (has_sdf)
-      for (int i : members[static_cast<size_t>(c)]) sdf_sum[static_cast<size_t>(c)] += samples.sdf[static_cast<size_t>(i)];
+// The greedy merge's state over the current clusters: members, hull subsamples, concavities,
+// SDF sums and each sample's owner; the pair cost and its terms (cheapest first); one merge.
+// Every cost term is >= 0, so a partial sum at or above the threshold settles "no merge"
+// (exactly: a pair's cost only changes when one of its clusters does, and then it is recomputed).
+class ClusterMerger {
+ public:
+  // `cluster`: n cluster ids in 0..L-1 (after the small clusters were absorbed).
+  ClusterMerger(const SampleSet& samples, int n, const std::vector<int>& cluster, int L, const ConvexityMergeOptions& o,
+                const RayScene* scene)
+      : o_(o), samples_(samples), P_(samples.P), n_(n),
+        has_sdf_(static_cast<int>(samples.sdf.size()) == n_),
+        N_((o.facing && samples.N.rows() == n_) ? &samples.N : nullptr),
+        // Chord test (Kaick et al. 2014's line of sight, on the surface samples).
+        can_chord_(scene != nullptr && o.visibility_weight > 0 && samples.N.rows() == n_ &&
+                   static_cast<int>(samples.face.size()) == n_),
+        scene_(scene), index_(samples.P), owner_(cluster), stamp_(static_cast<size_t>(n_), -1),
+        members_(static_cast<size_t>(L)), sub_(static_cast<size_t>(L)), hull_vertices_(static_cast<size_t>(L)),
+        conc_(static_cast<size_t>(L)), sdf_sum_(static_cast<size_t>(L), 0.0) {
+    for (int i = 0; i < n_; ++i) members_[static_cast<size_t>(owner_[static_cast<size_t>(i)])].push_back(i);
+    for (int c = 0; c < L; ++c) {
+      refresh(c);
+      if (has_sdf_)
+        for (int i : members_[static_cast<size_t>(c)]) sdf_sum_[static_cast<size_t>(c)] += samples.sdf[static_cast<size_t>(i)];
+    }
   }
-  // Edges of the local graph between clusters.
-  std::map<std::pair<int, int>, std::vector<CrossEdge>> cross;
-  for (const auto& e : local.edges) {
-    int a = r.cluster[static_cast<size_t>(e.a)], b = r.cluster[static_cast<size_t>(e.b)];
-    if (a == b) continue;
-    if (a > b) std::swap(a, b);
-    cross[{a, b}].push_back({e.a, e.b, e.bend});
+
+  // The cost of joining clusters a and b, adjacent over `edges`; >= o.threshold means "no".
+  double pair_cost(int a, int b, const std::vector<CrossEdge>& edges) {
+    double acc = appearance_cost(a, b, edges);
+    if (acc >= o_.threshold) return acc;
+    if (o_.global_weight > 0) acc += o_.global_weight * std::max(0.0, global_concavity_gain(a, b));
+    if (acc >= o_.threshold) return acc;
+    const auto& ma = members_[static_cast<size_t>(a)];
+    const auto& mb = members_[static_cast<size_t>(b)];
+    const std::uint64_t seed = (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b) ^ (ma.size() << 16) ^ mb.size();
+    if (can_chord_ && o_.global_visibility_weight > 0) acc += o_.global_visibility_weight * std::max(0.0, visibility_loss(ma, mb, seed + 3));
+    if (acc >= o_.threshold) return acc;
+    std::vector<int> ja, jb;
+    junction_samples(a, b, edges, ja, jb);
+    if (o_.junction_weight > 0) {
+      std::vector<int> ju = ja;
+      ju.insert(ju.end(), jb.begin(), jb.end());
+      const double ca = cluster_concavity(P_, ja, o_.max_hull_points, N_), cb = cluster_concavity(P_, jb, o_.max_hull_points, N_);
+      const double junction =
+          cluster_concavity(P_, ju, o_.max_hull_points, N_) - (o_.use_max ? std::max(ca, cb) : wmean(ca, ja.size(), cb, jb.size()));
+      acc += o_.junction_weight * std::max(0.0, junction);
+    }
+    if (acc >= o_.threshold) return acc;
+    if (can_chord_) acc += o_.visibility_weight * std::max(0.0, visibility_loss(ja, jb, seed));
+    return acc;
   }
-  const KnnIndex index(P);
-  std::vector<int> owner = r.cluster;  // current cluster of each sample
-  // Chord test (Kaick et al. 2014's line of sight, on the surface samples): the chord p-q lies
-  // inside the solid when it leaves p and enters q against their outward normals and crosses no
-  // face in between.
-  const bool can_chord = scene != nullptr && o.visibility_weight > 0 && samples.N.rows() == n &&
-                         static_cast<int>(samples.face.size()) == n;
-  auto chord_outside = [&](int p, int q) {
-    const Vec3 a = P.row(p), b = P.row(q);
+
+  // Cluster b joins cluster a.
+  void merge(int a, int b) {
+    for (int i : members_[static_cast<size_t>(b)]) owner_[static_cast<size_t>(i)] = a;
+    auto& ma = members_[static_cast<size_t>(a)];
+    ma.insert(ma.end(), members_[static_cast<size_t>(b)].begin(), members_[static_cast<size_t>(b)].end());
+    members_[static_cast<size_t>(b)].clear();
+    sdf_sum_[static_cast<size_t>(a)] += sdf_sum_[static_cast<size_t>(b)];
+    refresh(a);
+  }
+
+  const std::vector<int>& owner() const { return owner_; }
+
+ private:
+  // A cluster's even subsample and the vertices of that subsample's hull (the hull of a union of
+  // subsamples is the hull of the union of their hull vertices: a few dozen points).
+  void refresh(int c) {
+    sub_[static_cast<size_t>(c)] = subsample(members_[static_cast<size_t>(c)], o_.max_hull_points);
+    conc_[static_cast<size_t>(c)] = concavity_of(P_, sub_[static_cast<size_t>(c)], N_, nullptr, &hull_vertices_[static_cast<size_t>(c)]);
+  }
+
+  // Concavity gained by a union over the size-weighted mean of its parts (what it would be if
+  // joining added no concavity).
+  static double wmean(double ca, size_t na, double cb, size_t nb) {
+    return (ca * static_cast<double>(na) + cb * static_cast<double>(nb)) / static_cast<double>(std::max<size_t>(1, na + nb));
+  }
+
+  // The SDF ratio and crease share terms, weighted (no geometry queries).
+  double appearance_cost(int a, int b, const std::vector<CrossEdge>& edges) const {
+    double acc = 0;
+    if (has_sdf_ && o_.sdf_weight > 0) {
+      const double sa = sdf_sum_[static_cast<size_t>(a)] / static_cast<double>(members_[static_cast<size_t>(a)].size());
+      const double sb = sdf_sum_[static_cast<size_t>(b)] / static_cast<double>(members_[static_cast<size_t>(b)].size());
+      acc += o_.sdf_weight * std::abs(std::log((sa + 1e-3) / (sb + 1e-3)));
+    }
+    if (o_.crease_weight > 0) {
+      int creased = 0;
+      for (const auto& e : edges) creased += e.bend > o_.crease_bend;
+      acc += o_.crease_weight * static_cast<double>(creased) / static_cast<double>(edges.size());
+    }
+    return acc;
+  }
+
+  // Concavity of the union's hull over that of its parts (max or size-weighted mean).
+  double global_concavity_gain(int a, int b) const {
+    std::vector<int> u = sub_[static_cast<size_t>(a)];
+    u.insert(u.end(), sub_[static_cast<size_t>(b)].begin(), sub_[static_cast<size_t>(b)].end());
+    std::vector<int> hv = hull_vertices_[static_cast<size_t>(a)];
+    hv.insert(hv.end(), hull_vertices_[static_cast<size_t>(b)].begin(), hull_vertices_[static_cast<size_t>(b)].end());
+    const size_t na = members_[static_cast<size_t>(a)].size(), nb = members_[static_cast<size_t>(b)].size();
+    return concavity_of(P_, u, N_, &hv) - (o_.use_max ? std::max(conc_[static_cast<size_t>(a)], conc_[static_cast<size_t>(b)])
+                                                       : wmean(conc_[static_cast<size_t>(a)], na, conc_[static_cast<size_t>(b)], nb));
+  }
+
+  // Chords between X and Y that leave the solid, minus those within each (seeds: seed, +1, +2).
+  double visibility_loss(const std::vector<int>& X, const std::vector<int>& Y, std::uint64_t seed) const {
+    const double between = outside_share(X, Y, o_.chords, seed);
+    const double within = 0.5 * (outside_share(X, X, o_.chords / 2, seed + 1) + outside_share(Y, Y, o_.chords / 2, seed + 2));
+    return between - within;
+  }
+
+  // The chord p-q lies inside the solid when it leaves p and enters q against their outward
+  // normals and crosses no face in between.
+  bool chord_outside(int p, int q) const {
+    const Vec3 a = P_.row(p), b = P_.row(q);
     const Vec3 d = b - a;
     const float len = d.norm();
     if (len < 1e-6f) return false;
     const Vec3 u = d / len;
-    if (u.dot(samples.N.row(p).transpose()) > -0.05f || u.dot(samples.N.row(q).transpose()) < 0.05f) return true;
+    if (u.dot(samples_.N.row(p).transpose()) > -0.05f || u.dot(samples_.N.row(q).transpose()) < 0.05f) return true;
     Ray ray;
     ray.origin = a;
     ray.dir = u;
     ray.tnear = 1e-4f;
     ray.tfar = len * (1.0f - 1e-3f) - 1e-4f;
-    ray.ignore_face = samples.face[static_cast<size_t>(p)];
-    return ray.tfar > ray.tnear && scene->occluded(ray);
-  };
-  auto outside_share = [&](const std::vector<int>& X, const std::vector<int>& Y, int trials, std::uint64_t seed) {
+    ray.ignore_face = samples_.face[static_cast<size_t>(p)];
+    return ray.tfar > ray.tnear && scene_->occluded(ray);
+  }
+
+  // Share of `trials` random chords from X to Y that leave the solid (a seeded LCG).
+  double outside_share(const std::vector<int>& X, const std::vector<int>& Y, int trials, std::uint64_t seed) const {
     if (X.empty() || Y.empty() || trials <= 0) return 0.0;
     std::uint64_t st = seed * 6364136223846793005ull + 1442695040888963407ull;
     auto next = [&]() {
@@ -287,55 +364,10 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
       out += chord_outside(p, q);
     }
     return cnt ? static_cast<double>(out) / cnt : 0.0;
-  };
-  // Concavity gained by a union over the size-weighted mean of its parts (what it would be if
-  // joining added no concavity).
-  auto wmean = [](double ca, size_t na, double cb, size_t nb) {
-    return (ca * static_cast<double>(na) + cb * static_cast<double>(nb)) / static_cast<double>(std::max<size_t>(1, na + nb));
-  };
-  std::vector<int> stamp(static_cast<size_t>(n), -1);
-  int stamp_id = 0;
-  // Every term is >= 0, so a partial sum at or above the threshold settles "no merge" (exactly:
-  // a pair's cost only changes when one of its clusters does, and then it is recomputed).
-  // Terms go cheapest first.
-  auto pair_cost = [&](int a, int b, const std::vector<CrossEdge>& edges) {
-    const auto& ma = members[static_cast<size_t>(a)];
-    const auto& mb = members[static_cast<size_t>(b)];
-    double acc = 0;
-    double sdf_term = 0, crease = 0, global = 0, gvis = 0, junction = 0, vis = 0;
-    if (has_sdf && o.sdf_weight > 0) {
-      const double sa = sdf_sum[static_cast<size_t>(a)] / static_cast<double>(ma.size());
-      const double sb = sdf_sum[static_cast<size_t>(b)] / static_cast<double>(mb.size());
-      sdf_term = std::abs(std::log((sa + 1e-3) / (sb + 1e-3)));
-      acc += o.sdf_weight * sdf_term;
-    }
-    if (o.crease_weight > 0) {
-      int creased = 0;
-      for (const auto& e : edges) creased += e.bend > o.crease_bend;
-      crease = static_cast<double>(creased) / static_cast<double>(edges.size());
-      acc += o.crease_weight * crease;
-    }
-    if (acc >= o.threshold) return acc;
-    if (o.global_weight > 0) {
-      std::vector<int> u = sub[static_cast<size_t>(a)];
-      u.insert(u.end(), sub[static_cast<size_t>(b)].begin(), sub[static_cast<size_t>(b)].end());
-      std::vector<int> hv = hull_vertices[static_cast<size_t>(a)];
-      hv.insert(hv.end(), hull_vertices[static_cast<size_t>(b)].begin(), hull_vertices[static_cast<size_t>(b)].end());
-      global = concavity_of(P, u, N, &hv) -
-               (o.use_max ? std::max(conc[static_cast<size_t>(a)], conc[static_cast<size_t>(b)])
-                          : wmean(conc[static_cast<size_t>(a)], ma.size(), conc[static_cast<size_t>(b)], mb.size()));
-      acc += o.global_weight * std::max(0.0, global);
-    }
-    if (acc >= o.threshold) return acc;
-    const std::uint64_t seed = (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b) ^ (ma.size() << 16) ^ mb.size();
-    if (can_chord && o.global_visibility_weight > 0) {
-      const double gb = outside_share(ma, mb, o.chords, seed + 3);
-      const double gw = 0.5 * (outside_share(ma, ma, o.chords / 2, seed + 4) + outside_share(mb, mb, o.chords / 2, seed + 5));
-      gvis = gb - gw;
-      acc += o.global_visibility_weight * std::max(0.0, gvis);
-    }
-    if (acc >= o.threshold) return acc;
-    // Junction: samples of A u B within junction_radius of the common boundary.
+  }
+
+  // Samples of a and b within junction_radius of their common boundary (sorted).
+  void junction_samples(int a, int b, const std::vector<CrossEdge>& edges, std::vector<int>& ja, std::vector<int>& jb) {
     std::vector<int> bnd;
     bnd.reserve(2 * edges.size());
     for (const auto& e : edges) {
@@ -345,38 +377,76 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
     std::sort(bnd.begin(), bnd.end());
     bnd.erase(std::unique(bnd.begin(), bnd.end()), bnd.end());
     bnd = subsample(bnd, 48);
-    ++stamp_id;
-    std::vector<int> ja, jb;
+    ++stamp_id_;
     for (int smp : bnd) {
-      for (const KnnHit& h : index.radius(P.row(smp).data(), o.junction_radius, false)) {
-        const int c = owner[static_cast<size_t>(h.index)];
-        if ((c != a && c != b) || stamp[static_cast<size_t>(h.index)] == stamp_id) continue;
-        stamp[static_cast<size_t>(h.index)] = stamp_id;
+      for (const KnnHit& h : index_.radius(P_.row(smp).data(), o_.junction_radius, false)) {
+        const int c = owner_[static_cast<size_t>(h.index)];
+        if ((c != a && c != b) || stamp_[static_cast<size_t>(h.index)] == stamp_id_) continue;
+        stamp_[static_cast<size_t>(h.index)] = stamp_id_;
         (c == a ? ja : jb).push_back(h.index);
       }
     }
     std::sort(ja.begin(), ja.end());  // deterministic subsampling whatever the tree's visit order
     std::sort(jb.begin(), jb.end());
-    if (o.junction_weight > 0) {
-      std::vector<int> ju = ja;
-      ju.insert(ju.end(), jb.begin(), jb.end());
-      const double ca = cluster_concavity(P, ja, o.max_hull_points, N), cb = cluster_concavity(P, jb, o.max_hull_points, N);
-      junction = cluster_concavity(P, ju, o.max_hull_points, N) - (o.use_max ? std::max(ca, cb) : wmean(ca, ja.size(), cb, jb.size()));
-      acc += o.junction_weight * std::max(0.0, junction);
-    }
-    if (acc >= o.threshold) return acc;
-    if (can_chord) {
-      const double between = outside_share(ja, jb, o.chords, seed);
-      const double within = 0.5 * (outside_share(ja, ja, o.chords / 2, seed + 1) + outside_share(jb, jb, o.chords / 2, seed + 2));
-      vis = between - within;
-      acc += o.visibility_weight * std::max(0.0, vis);
-    }
-    return acc;
-  };
+  }
+
+  const ConvexityMergeOptions& o_;
+  const SampleSet& samples_;
+  const MatX3f& P_;
+  const int n_;
+  const bool has_sdf_;
+  const MatX3f* N_;
+  const bool can_chord_;
+  const RayScene* scene_;
+  const KnnIndex index_;
+  std::vector<int> owner_;  // current cluster of each sample
+  std::vector<int> stamp_;
+  int stamp_id_ = 0;
+  std::vector<std::vector<int>> members_, sub_, hull_vertices_;
+  std::vector<double> conc_, sdf_sum_;
+};
+
+using CrossEdges = std::map<std::pair<int, int>, std::vector<CrossEdge>>;
+
+// The local graph's edges between different clusters, by cluster pair (a < b).
+CrossEdges cross_edges(const SampleGraph& local, const std::vector<int>& cluster) {
+  CrossEdges cross;
+  for (const auto& e : local.edges) {
+    int a = cluster[static_cast<size_t>(e.a)], b = cluster[static_cast<size_t>(e.b)];
+    if (a == b) continue;
+    if (a > b) std::swap(a, b);
+    cross[{a, b}].push_back({e.a, e.b, e.bend});
+  }
+  return cross;
+}
+
+// `cross` after cluster b joined cluster a.
+CrossEdges relabel(const CrossEdges& cross, int a, int b) {
+  CrossEdges next;
+  for (const auto& [key, edges] : cross) {
+    int x = key.first == b ? a : key.first, y = key.second == b ? a : key.second;
+    if (x == y) continue;
+    if (x > y) std::swap(x, y);
+    auto& dst = next[{x, y}];
+    dst.insert(dst.end(), edges.begin(), edges.end());
+  }
+  return next;
+}
+
+}  // namespace
+
+ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph& local, const std::vector<int>& clusters,
+                                     const ConvexityMergeOptions& o, const RayScene* scene) {
+  ConvexityMergeResult r;
+  r.cluster = clusters;
+  if (local.num_nodes == 0) return r;
+  const int L = absorb_small_clusters(local, r.cluster, o.min_cluster_samples);
+  ClusterMerger merger(samples, local.num_nodes, r.cluster, L, o, scene);
+  CrossEdges cross = cross_edges(local, r.cluster);
   std::map<std::pair<int, int>, double> cost;
   for (const auto& [key, edges] : cross)
-    if (static_cast<int>(edges.size()) >= o.min_shared_edges) cost[key] = pair_cost(key.first, key.second, edges);
-
+    if (static_cast<int>(edges.size()) >= o.min_shared_edges) cost[key] = merger.pair_cost(key.first, key.second, edges);
+  // Greedy: join the cheapest adjacent pair below the threshold, then re-cost the pairs it touches.
   int live = L;
   while (!cost.empty() && live > std::max(1, o.min_clusters)) {
     const auto best = std::min_element(cost.begin(), cost.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
@@ -384,33 +454,14 @@ ConvexityMergeResult convexity_merge(const SampleSet& samples, const SampleGraph
     const int a = best->first.first, b = best->first.second;  // merge b into a (a < b)
     ++r.merges;
     --live;
-    for (int i : members[static_cast<size_t>(b)]) owner[static_cast<size_t>(i)] = a;
-    members[static_cast<size_t>(a)].insert(members[static_cast<size_t>(a)].end(), members[static_cast<size_t>(b)].begin(),
-                                           members[static_cast<size_t>(b)].end());
-    members[static_cast<size_t>(b)].clear();
-    sdf_sum[static_cast<size_t>(a)] += sdf_sum[static_cast<size_t>(b)];
-    refresh(a);
-    std::map<std::pair<int, int>, std::vector<CrossEdge>> next;
-    for (auto& [key, edges] : cross) {
-      int x = key.first == b ? a : key.first, y = key.second == b ? a : key.second;
-      if (x == y) continue;
-      if (x > y) std::swap(x, y);
-      auto& dst = next[{x, y}];
-      dst.insert(dst.end(), edges.begin(), edges.end());
-    }
-    cross.swap(next);
-    for (auto it = cost.begin(); it != cost.end();) {
-      const auto& k = it->first;
-      if (k.first == a || k.second == a || k.first == b || k.second == b)
-        it = cost.erase(it);
-      else
-        ++it;
-    }
+    merger.merge(a, b);
+    cross = relabel(cross, a, b);
+    std::erase_if(cost, [&](const auto& kv) { return kv.first.first == a || kv.first.second == a || kv.first.first == b || kv.first.second == b; });
     for (const auto& [key, edges] : cross)
       if ((key.first == a || key.second == a) && static_cast<int>(edges.size()) >= o.min_shared_edges)
-        cost[key] = pair_cost(key.first, key.second, edges);
+        cost[key] = merger.pair_cost(key.first, key.second, edges);
   }
-  r.cluster = owner;
+  r.cluster = merger.owner();
   r.num_clusters = compact_labels(r.cluster);
   return r;
 }

@@ -1,5 +1,7 @@
 #include "server/access_guard.h"
 
+#include "core/printable.h"
+
 #include <sys/random.h>
 
 #include <algorithm>
@@ -15,11 +17,6 @@
 namespace inspire {
 
 namespace {
-
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -105,7 +102,7 @@ AccessGuard::AccessGuard(std::string token) : token_(std::move(token)) {
 void AccessGuard::listen_on(const std::string& bind_host, int port) {
   port_ = port;
   std::vector<std::string> names = {"127.0.0.1", "localhost", "[::1]"};
-  const std::string b = lower(bind_host);
+  const std::string b = ascii_lower(bind_host);
   if (b == "::1") url_host_ = "[::1]";
   if (b != "0.0.0.0" && b != "::" && b != "127.0.0.1" && b != "localhost" && b != "::1" && !b.empty()) {
     const std::string named = b.find(':') != std::string::npos ? "[" + b + "]" : b;
@@ -126,18 +123,18 @@ std::string AccessGuard::open_url() const {
 }
 
 bool AccessGuard::host_allowed(const std::string& host) const {
-  const std::string h = lower(host);
+  const std::string h = ascii_lower(host);
   return std::find(hosts_.begin(), hosts_.end(), h) != hosts_.end();
 }
 
 bool AccessGuard::origin_allowed(const std::string& origin) const {
-  const std::string o = lower(origin);
+  const std::string o = ascii_lower(origin);
   return o.rfind("http://", 0) == 0 && host_allowed(o.substr(7));
 }
 
 bool AccessGuard::has_token(const httplib::Request& req) const {
   const std::string auth = req.get_header_value("Authorization");
-  if (auth.size() > 7 && lower(auth.substr(0, 7)) == "bearer " && constant_time_equal(trim(auth.substr(7)), token_))
+  if (auth.size() > 7 && ascii_lower(auth.substr(0, 7)) == "bearer " && constant_time_equal(trim(auth.substr(7)), token_))
     return true;
   const std::string name = cookie_name();
   for (std::size_t k = 0; k < req.get_header_value_count("Cookie"); ++k) {

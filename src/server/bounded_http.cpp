@@ -1,5 +1,7 @@
 #include "server/bounded_http.h"
 
+#include "core/printable.h"
+
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -184,8 +186,7 @@ class ConnectionStream final : public httplib::Stream {
 };
 
 bool is_chunked(const httplib::Request& req) {
-  std::string te = req.get_header_value("Transfer-Encoding");
-  for (char& c : te) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string te = ascii_lower(req.get_header_value("Transfer-Encoding"));
   return te.find("chunked") != std::string::npos;
 }
 

@@ -1,5 +1,7 @@
 #include "server/static_files.h"
 
+#include "core/printable.h"
+
 #include <algorithm>
 #include <cctype>
 #include <map>
@@ -42,8 +44,7 @@ std::string mime_type_for(const fs::path& file) {
       {".png", "image/png"},                  {".jpg", "image/jpeg"},            {".ico", "image/x-icon"},
       {".wasm", "application/wasm"},          {".glb", "model/gltf-binary"},     {".txt", "text/plain; charset=utf-8"},
       {".map", "application/json"}};
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = ascii_lower(file.extension().string());
   auto it = types.find(ext);
   return it == types.end() ? "application/octet-stream" : it->second;
 }

@@ -39,7 +39,7 @@ TEST(Tunables, SetsEachTypeAndTheLastAssignmentWins) {
   EXPECT_EQ(o.pairs, -5);
   t.set("on=1");
   EXPECT_TRUE(o.on);
-  EXPECT_EQ(t.current()[1], "count=9");
+  EXPECT_EQ(t.entries()[1].value(), "9");
 }
 
 TEST(Tunables, RefusesUnknownKeysAndBadValuesWithoutChangingAnything) {
