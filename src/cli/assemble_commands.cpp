@@ -36,8 +36,9 @@ nlohmann::json transform_json(const Eigen::Matrix4f& m) {
   return rows;
 }
 
-int run_assemble(const AssembleArgs& a) {
-  // Everything that can be checked without work comes first.
+// Everything that can be checked without work: the output format, one transform per part
+// (or none), the ids. Returns the given transforms (none for 'auto').
+std::vector<std::optional<Eigen::Matrix4f>> checked_transforms(const AssembleArgs& a) {
   if (!composite_format_supported(a.out))
     throw InputError(a.out + ": no exporter for extension '" + fs::path(a.out).extension().string() +
                      "' (use .glb, .gltf, .obj, .fbx, .ply or .stl)");
@@ -50,7 +51,61 @@ int run_assemble(const AssembleArgs& a) {
     if (a.transforms[i] != "auto")
       given[i] = parse_transform(a.transforms[i], "--transform for " + a.add[i]);
   for (const std::string& id : a.add) split_suggestion_id(id);
+  return given;
+}
 
+// One part of the JSON report: its placement (with the candidates when automatic), glue,
+// remesh and mirror figures as asked for.
+nlohmann::json part_report(const AssembleArgs& a, const SuggestionPart& source, const AssembledPart& p) {
+  nlohmann::json j = {{"id", source.id},
+                      {"node", p.name},
+                      {"model", source.record.path},
+                      {"faces", source.faces.size()},
+                      {"transform", transform_json(p.transform)},
+                      {"placement", p.placed_automatically ? "automatic" : "given"}};
+  if (p.placed_automatically) {
+    const PlacementResult& pl = p.placement;
+    nlohmann::json cands = nlohmann::json::array();
+    for (const auto& c : pl.candidates)
+      cands.push_back({{"transform", transform_json(c.transform)}, {"confidence", c.confidence}, {"rms", c.rms},
+                       {"method", c.method}});
+    j["confidence"] = pl.confidence;
+    j["confident"] = pl.confident;
+    j["ambiguous"] = pl.ambiguous;
+    j["method"] = pl.method;
+    j["candidates"] = cands;
+    j["seconds"] = pl.seconds;
+    if (!pl.message.empty()) j["message"] = pl.message;
+  }
+  if (a.glue)
+    j["glue"] = {{"touching", p.glue.touching}, {"moved_vertices", p.glue.moved_vertices},
+                 {"gap_before", p.glue.gap_before}, {"gap_after", p.glue.gap_after},
+                 {"flipped_faces", p.glue.flipped_faces}, {"ms", 1e3 * p.glue.seconds}};
+  if (a.remesh)
+    j["remesh"] = {{"target_edge_length", p.remesh.target_edge_length}, {"mean_edge_before", p.remesh.mean_edge_before},
+                   {"mean_edge_after", p.remesh.mean_edge_after}, {"ms", 1e3 * p.remesh.seconds}};
+  if (a.mirror) {
+    j["mirrored"] = p.mirrored;
+    if (!p.mirrored) j["mirror_reason"] = p.mirror_reason;
+  }
+  return j;
+}
+
+// A line per part (node, placement, confidence, mirror), then the file written.
+void print_summary(const nlohmann::json& parts, const AssembleArgs& a, const CompositeExportResult& e, double seconds) {
+  for (const auto& j : parts) {
+    std::printf("%-24s %-9s", j["node"].get<std::string>().c_str(), j["placement"].get<std::string>().c_str());
+    if (j.contains("confidence"))
+      std::printf(" confidence %.2f%s%s", j["confidence"].get<double>(), j["confident"].get<bool>() ? "" : " (LOW)",
+                  j["ambiguous"].get<bool>() ? " (ambiguous)" : "");
+    if (j.contains("mirrored") && j["mirrored"].get<bool>()) std::printf(" + mirrored copy");
+    std::printf("\n");
+  }
+  std::printf("wrote %s: %d nodes, %lld faces (%.2f s)\n", a.out.c_str(), e.nodes, e.faces, seconds);
+}
+
+int run_assemble(const AssembleArgs& a) {
+  const std::vector<std::optional<Eigen::Matrix4f>> given = checked_transforms(a);
   LibraryStore store = LibraryStore::open(a.library, OpenMode::kReadOnly);
   const Mesh query = load_mesh(a.mesh).mesh;
   std::vector<SuggestionPart> sources;
@@ -73,59 +128,17 @@ int run_assemble(const AssembleArgs& a) {
   const CompositeExportResult e = export_composite(r.composite, a.out);
 
   nlohmann::json list = nlohmann::json::array();
-  for (std::size_t i = 0; i < r.parts.size(); ++i) {
-    const AssembledPart& p = r.parts[i];
-    nlohmann::json j = {{"id", sources[i].id},
-                        {"node", p.name},
-                        {"model", sources[i].record.path},
-                        {"faces", sources[i].faces.size()},
-                        {"transform", transform_json(p.transform)},
-                        {"placement", p.placed_automatically ? "automatic" : "given"}};
-    if (p.placed_automatically) {
-      const PlacementResult& pl = p.placement;
-      nlohmann::json cands = nlohmann::json::array();
-      for (const auto& c : pl.candidates)
-        cands.push_back({{"transform", transform_json(c.transform)}, {"confidence", c.confidence}, {"rms", c.rms},
-                         {"method", c.method}});
-      j["confidence"] = pl.confidence;
-      j["confident"] = pl.confident;
-      j["ambiguous"] = pl.ambiguous;
-      j["method"] = pl.method;
-      j["candidates"] = cands;
-      j["seconds"] = pl.seconds;
-      if (!pl.message.empty()) j["message"] = pl.message;
-    }
-    if (a.glue)
-      j["glue"] = {{"touching", p.glue.touching}, {"moved_vertices", p.glue.moved_vertices},
-                   {"gap_before", p.glue.gap_before}, {"gap_after", p.glue.gap_after},
-                   {"flipped_faces", p.glue.flipped_faces}, {"ms", 1e3 * p.glue.seconds}};
-    if (a.remesh)
-      j["remesh"] = {{"target_edge_length", p.remesh.target_edge_length}, {"mean_edge_before", p.remesh.mean_edge_before},
-                     {"mean_edge_after", p.remesh.mean_edge_after}, {"ms", 1e3 * p.remesh.seconds}};
-    if (a.mirror) {
-      j["mirrored"] = p.mirrored;
-      if (!p.mirrored) j["mirror_reason"] = p.mirror_reason;
-    }
-    list.push_back(j);
-  }
-  nlohmann::json out = {{"query", a.mesh}, {"library", a.library}, {"out", a.out}, {"format", e.format},
-                        {"nodes", e.nodes}, {"faces", e.faces}, {"all_confident", r.all_confident},
-                        {"parts", list}, {"seconds", r.seconds}};
+  for (std::size_t i = 0; i < r.parts.size(); ++i) list.push_back(part_report(a, sources[i], r.parts[i]));
   for (const AssembledPart& p : r.parts)
     if (p.placed_automatically && !p.placement.confident)
       std::fprintf(stderr, "inspire: warning: %s: %s\n", p.name.c_str(), p.placement.message.c_str());
   if (a.json) {
+    const nlohmann::json out = {{"query", a.mesh}, {"library", a.library}, {"out", a.out}, {"format", e.format},
+                                {"nodes", e.nodes}, {"faces", e.faces}, {"all_confident", r.all_confident},
+                                {"parts", list}, {"seconds", r.seconds}};
     std::cout << json_text(out, 2) << "\n";
   } else {
-    for (const auto& j : list) {
-      std::printf("%-24s %-9s", j["node"].get<std::string>().c_str(), j["placement"].get<std::string>().c_str());
-      if (j.contains("confidence"))
-        std::printf(" confidence %.2f%s%s", j["confidence"].get<double>(), j["confident"].get<bool>() ? "" : " (LOW)",
-                    j["ambiguous"].get<bool>() ? " (ambiguous)" : "");
-      if (j.contains("mirrored") && j["mirrored"].get<bool>()) std::printf(" + mirrored copy");
-      std::printf("\n");
-    }
-    std::printf("wrote %s: %d nodes, %lld faces (%.2f s)\n", a.out.c_str(), e.nodes, e.faces, r.seconds);
+    print_summary(list, a, e, r.seconds);
   }
   return 0;
 }

@@ -47,6 +47,8 @@ CorrespondenceResult correspondence_exact(const LocalSignatures& model, const Lo
 // for tests that compare the paths); the CPU's own support caps it.
 enum class CorrespondenceSimd : std::uint8_t { kAuto, kAvx2, kScalar };
 
+// What the dimensions, period and fit-sample count were measured at:
+// docs/experiments/correspondence.md.
 struct CorrespondenceIndexOptions {
   int candidates = 24;     // query samples kept per library sample by the approximate scan and
                            // re-ranked exactly (k)
@@ -56,21 +58,10 @@ struct CorrespondenceIndexOptions {
                              // (< 0: re-rank all `candidates`)
   int spin_dims = 47;      // principal components of the spin-image feature map (fast path <= 63)
   int hist_dims = 47;      // principal components of the SDF-distance feature map (fast path <= 63)
-                           // (47 rather than 63: projection and scan 12% faster on the 64 LPSB
-                           // pairs of `inspire eval correspondence`, recall 0.956 vs 0.966 alone;
-                           // with all query samples fitting the subspaces and period 1.0 the
-                           // recall is 0.968)
   int feature_order = 2;   // frequencies of the homogeneous kernel map (0: square roots, i.e.
                            // Hellinger; n: 2n + 1 features per histogram value); at most 3
-  float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map (1.0 vs 0.8:
-                                // recall 0.968 vs 0.966 on those pairs; 1.2: 0.965)
-  // Query samples that fit the principal subspaces (<= 0: all; all vs 512: recall 0.973 vs
-  // 0.966 at 63 dims, the build 300 vs 170 ms). At 47 dims, `inspire eval correspondence` (64
-  // LPSB pairs, one core): all 3000 recall 0.968, build 263 ms; 2048 0.966; 1536 0.965; 1024
-  // 0.962, 127 ms; 768 0.960. Part completion with 1024, all 1056 LPSB tests: 0.7235 / 0.8646 /
-  // 0.7837 against 0.7206 / 0.8646 / 0.7846 (novelty 11 page entries of 12672 lower); 300
-  // tests 0.717 / 0.860 / 0.776 against 0.710 / 0.860 / 0.777, median query 0.591 -> 0.470 s.
-  int fit_samples = 1024;
+  float feature_period = 1.0f;  // sampling period L of the homogeneous kernel map
+  int fit_samples = 1024;  // query samples that fit the principal subspaces (<= 0: all)
   std::uint64_t seed = 1;  // which query samples fit the subspace (reproducible)
   bool int8_scan = true;   // 8-bit coordinates in the scan where the CPU has AVX-512 VNNI
                            // (4x the products per instruction; else the float scan)

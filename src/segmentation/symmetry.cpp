@@ -56,16 +56,13 @@ float score_plane(const SampleSet& s, const std::vector<int>& subset, const KnnI
 
 }  // namespace
 
-SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& options) {
-  SymmetryPlane best;
-  const int n = samples.size();
-  if (n < 8) return best;
-  const KnnIndex index(samples.P);
-  const float spacing = mean_nn_distance(index);
-  const float dist = std::max(options.match_dist, 1.5f * spacing);
-  const Vec3 c = samples.P.colwise().mean().transpose();
+namespace {
+
+// Candidate plane normals: the principal axes of the samples about `c`, and the coordinate axes
+// that are not (nearly) one of them.
+std::vector<Vec3> candidate_normals(const SampleSet& samples, const Vec3& c) {
   Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < samples.size(); ++i) {
     const Vec3 d = samples.P.row(i).transpose() - c;
     cov += d * d.transpose();
   }
@@ -78,13 +75,71 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
     for (const auto& v : cands) dup = dup || std::abs(v.dot(ax)) > 0.985f;
     if (!dup) cands.push_back(ax);
   }
+  return cands;
+}
+
+// One refinement of `pl` from the matches of the reflected subsample `sub` (within 2 x dist):
+// the normal from the match offsets, then the offset re-centred with it. False when there are
+// too few matches or the normal would jump (the matches were wrong); `pl` is then unchanged.
+bool refine_step(const SampleSet& samples, const KnnIndex& index, const std::vector<int>& sub, std::vector<int>& hints,
+                 float dist, SymmetryPlane& pl) {
+  Eigen::Vector3d nsum = Eigen::Vector3d::Zero();
+  double osum = 0;
+  int cnt = 0;
+  const float loose = 2.0f * dist;
+  for (size_t k = 0; k < sub.size(); ++k) {
+    const Vec3 p = samples.P.row(sub[k]).transpose();
+    const Vec3 q = pl.reflect(p);
+    const KnnHit h = nearest_hinted(index, q, loose, hints[k]);
+    if (h.index < 0) continue;
+    const Vec3 m = samples.P.row(h.index).transpose();
+    Vec3 d = p - m;  // ideally along the normal
+    osum += pl.normal.dot(0.5f * (p + m));
+    ++cnt;
+    if (d.norm() > 2.0f * dist) {
+      if (d.dot(pl.normal) < 0) d = -d;
+      nsum += d.normalized().cast<double>();
+    }
+  }
+  if (cnt < static_cast<int>(sub.size()) / 10) return false;
+  if (nsum.norm() > 0) {
+    const Vec3 nn = nsum.normalized().cast<float>();
+    // Keep refinements small: a jump means the matches were wrong.
+    if (nn.dot(pl.normal) < 0.9f) return false;
+    pl.normal = nn;
+  }
+  pl.offset = static_cast<float>(osum / cnt);
+  // Re-centre the offset with the updated normal.
+  double o2 = 0;
+  int c2 = 0;
+  for (size_t k = 0; k < sub.size(); ++k) {
+    const Vec3 p = samples.P.row(sub[k]).transpose();
+    const KnnHit h = nearest_hinted(index, pl.reflect(p), loose, hints[k]);
+    if (h.index < 0) continue;
+    o2 += pl.normal.dot(0.5f * (p + samples.P.row(h.index).transpose()));
+    ++c2;
+  }
+  if (c2 > 0) pl.offset = static_cast<float>(o2 / c2);
+  return true;
+}
+
+}  // namespace
+
+SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& options) {
+  SymmetryPlane best;
+  const int n = samples.size();
+  if (n < 8) return best;
+  const KnnIndex index(samples.P);
+  const float spacing = mean_nn_distance(index);
+  const float dist = std::max(options.match_dist, 1.5f * spacing);
+  const Vec3 c = samples.P.colwise().mean().transpose();
   // Plane fitting and scoring run on an even subsample (the score is a share; 1000 samples
   // estimate it to about +-0.015), matching against all samples.
   std::vector<int> sub;
   const int step = std::max(1, n / options.max_points);
   for (int i = 0; i < n; i += step) sub.push_back(i);
   std::vector<int> hints(sub.size());
-  for (const Vec3& n0 : cands) {
+  for (const Vec3& n0 : candidate_normals(samples, c)) {
     if (!n0.allFinite()) continue;
     std::fill(hints.begin(), hints.end(), -1);
     SymmetryPlane pl;
@@ -93,43 +148,7 @@ SymmetryPlane detect_symmetry(const SampleSet& samples, const SymmetryOptions& o
     for (int it = 0; it < options.refine_iterations; ++it) {
       const Vec3 prev_normal = pl.normal;
       const float prev_offset = pl.offset;
-      Eigen::Vector3d nsum = Eigen::Vector3d::Zero();
-      double osum = 0;
-      int cnt = 0;
-      const float loose = 2.0f * dist;
-      for (size_t k = 0; k < sub.size(); ++k) {
-        const Vec3 p = samples.P.row(sub[k]).transpose();
-        const Vec3 q = pl.reflect(p);
-        const KnnHit h = nearest_hinted(index, q, loose, hints[k]);
-        if (h.index < 0) continue;
-        const Vec3 m = samples.P.row(h.index).transpose();
-        Vec3 d = p - m;  // ideally along the normal
-        osum += pl.normal.dot(0.5f * (p + m));
-        ++cnt;
-        if (d.norm() > 2.0f * dist) {
-          if (d.dot(pl.normal) < 0) d = -d;
-          nsum += d.normalized().cast<double>();
-        }
-      }
-      if (cnt < static_cast<int>(sub.size()) / 10) break;
-      if (nsum.norm() > 0) {
-        const Vec3 nn = nsum.normalized().cast<float>();
-        // Keep refinements small: a jump means the matches were wrong.
-        if (nn.dot(pl.normal) < 0.9f) break;
-        pl.normal = nn;
-      }
-      pl.offset = static_cast<float>(osum / cnt);
-      // Re-centre the offset with the updated normal.
-      double o2 = 0;
-      int c2 = 0;
-      for (size_t k = 0; k < sub.size(); ++k) {
-        const Vec3 p = samples.P.row(sub[k]).transpose();
-        const KnnHit h = nearest_hinted(index, pl.reflect(p), loose, hints[k]);
-        if (h.index < 0) continue;
-        o2 += pl.normal.dot(0.5f * (p + samples.P.row(h.index).transpose()));
-        ++c2;
-      }
-      if (c2 > 0) pl.offset = static_cast<float>(o2 / c2);
+      if (!refine_step(samples, index, sub, hints, dist, pl)) break;
       // Converged: another refinement would find about the same matches and plane (not in the
       // first version; with it and the quickhull of convex_hull.cpp, 302 of the 304 LPSB models
       // segment exactly as before, two Mech models change, both for the better).

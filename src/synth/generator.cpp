@@ -184,6 +184,12 @@ Mesh make_shell(float rb, float rt, float h, float t, int segments) {
 
 // ---------------------------------------------------------------------------------------------
 // Airplane: body, wing, stabilizer, rudder, engine.
+//
+// The build_* recipes (airplane, spaceship, fourleg, chair) are long by design: each reads as
+// the model's parts in order, every part a few primitives with random proportions, and the random
+// draws must stay in exactly this order (the embedded default library and the tests' fixtures are
+// these models, bit for bit). Splitting them per part would scatter one shape's proportions
+// (shared by several parts) over many functions.
 
 void build_airplane(Rng& rng, Model& m) {
   const float L = rng.uni(9.0f, 14.0f);
