@@ -60,7 +60,8 @@ int run_index(const IndexArgs& a) {
     nlohmann::json j = {{"added", r.added},     {"updated", r.updated}, {"unchanged", r.unchanged},
                         {"failed", r.failed}, {"upgraded", r.upgraded}, {"repaired", r.repaired},
                         {"refused_before", r.refused_before}, {"refused", refused}, {"seconds", r.seconds},
-                        {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"library", a.library}};
+                        {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"bytes_reclaimed", r.bytes_reclaimed},
+                        {"library", a.library}};
     if (o.shard.sharded())
       j["shard"] = {{"index", o.shard.index}, {"count", o.shard.count}, {"files", files.size()}, {"other_shards", r.other_shards}};
     if (o.store_graph)
@@ -72,6 +73,8 @@ int run_index(const IndexArgs& a) {
                 "%d refused before in %.1f s (%.3f s per model per core)\n",
                 files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.repaired, r.failed,
                 r.refused_before, r.seconds, r.cpu_seconds_per_model);
+    if (r.bytes_reclaimed > 0)
+      std::printf("stored local signatures replaced by recipes: the file shrank by %.1f MB\n", static_cast<double>(r.bytes_reclaimed) / 1e6);
     if (o.shard.sharded())
       std::printf("shard %d/%d: %zu files of this shard, %d left to the other shards\n", o.shard.index, o.shard.count,
                   files.size(), r.other_shards);

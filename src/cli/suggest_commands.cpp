@@ -36,6 +36,7 @@ int run_suggest(const SuggestArgs& a) {
   const SuggestionLibrary lib = SuggestionLibrary::load(store);
   if (lib.size() == 0)
     throw InputError(a.library + ": no model has segments and local signatures yet; run `inspire index` on it again");
+  if (!lib.index().graph_note().empty()) std::fprintf(stderr, "note: %s\n", lib.index().graph_note().c_str());
   if (lib.without_removal() > 0)
     std::fprintf(stderr, "note: %d models of %s lack stored removal signatures (an older library); they are made now, "
                  "which is slower. `inspire index` on the library adds them.\n", lib.without_removal(), a.library.c_str());

@@ -1,5 +1,7 @@
 #include "eval/correspondence_eval.h"
 
+#include "descriptors/local_recipe.h"
+
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
@@ -34,7 +36,7 @@ double thread_ms() {
 struct Shape {
   bool ok = false;
   LocalSignatures query;   // as computed online (a query's signatures never hit the store)
-  LocalSignatures stored;  // through to_bytes / from_bytes (as a library model's)
+  LocalSignatures stored;  // made again from its recipe (as a library model's: LocalRecipe::make)
   std::size_t blob_bytes = 0;
   double signature_ms = 0, decode_ms = 0;
   long long agree = 0, decided = 0;  // orientation agreement with the SDF's inside test
@@ -64,10 +66,10 @@ Shape prepare(const fs::path& path, const CorrespondenceEvalOptions& o) {
         s.agree += (lr.normal_sign[static_cast<std::size_t>(i)] == (in < 0 ? 1 : -1));
       }
     }
-    const std::vector<std::uint8_t> blob = lr.signatures.to_bytes();
+    const std::vector<std::uint8_t> blob = LocalRecipe(lo, lr.normal_sign).to_bytes();
     s.blob_bytes = blob.size();
     const double t1 = thread_ms();
-    s.stored = LocalSignatures::from_bytes(blob);
+    s.stored = LocalRecipe::from_bytes(blob).make(samples, 1);
     s.decode_ms = thread_ms() - t1;
     s.query = std::move(lr.signatures);
     s.ok = true;

@@ -49,8 +49,9 @@ struct CorrespondenceEvalResult {
   double candidates_per_sample = 0;  // exact cor evaluations per library sample (approximate search)
   double build_ms = 0;         // index build per query, one core
   double signature_ms = 0;     // local signatures of one shape (N samples), one core
-  double decode_ms = 0;        // LocalSignatures::from_bytes of one library model, one core
-  double storage_bytes_per_model = 0;  // LocalSignatures::to_bytes size, mean over library models
+  double decode_ms = 0;        // one library model's signatures made from its stored recipe
+                               // (LocalRecipe::make), one core
+  double storage_bytes_per_model = 0;  // LocalRecipe::to_bytes size, mean over library models
   double max_storage_bytes = 0;        // largest
   double memory_bytes_per_model = 0;   // in-memory rows (all pyramid levels), mean
   double orientation_agreement = -1;   // with NormalOrientation::kAuto: share of samples whose
@@ -60,7 +61,7 @@ struct CorrespondenceEvalResult {
 };
 
 // Prepares every shape that takes part (load, unit cube, N samples, SDF, local signatures; the
-// library side goes through to_bytes / from_bytes as the library stores it), then for each
+// library side made again from its recipe as the library makes it), then for each
 // query/model pair runs correspondence_exact and CorrespondenceIndex::match on the same
 // signatures and compares them. `lpsb_dir` holds one folder per class with mesh files (the
 // class of a model is its folder's name). Throws InputError for a missing folder, a folder

@@ -50,7 +50,9 @@ void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options) {
   a.segments.sample_segment = seg.sample_segment;
   LocalSignatureOptions lo = options.local;
   if (!options.parallel) lo.threads = 1;
-  a.local = compute_local_signatures(a.samples, lo).signatures;
+  LocalSignatureResult local = compute_local_signatures(a.samples, lo);
+  a.local = std::move(local.signatures);
+  a.local_recipe = LocalRecipe(lo, std::move(local.normal_sign));
   a.removal = removal_signatures(a.samples, a.segments.sample_segment, options.removal);
 }
 

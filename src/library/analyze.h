@@ -9,6 +9,7 @@
 #include "descriptors/d2.h"
 #include "descriptors/d3.h"
 #include "descriptors/histogram_pyramid.h"
+#include "descriptors/local_recipe.h"
 #include "descriptors/local_signature.h"
 #include "descriptors/shape_diameter.h"
 #include "library/removal_d3.h"
@@ -44,6 +45,7 @@ struct ShapeAnalysis {
   Signature d3;         // quantized D3 pyramid
   Signature d2;         // quantized D2 pyramid
   LocalSignatures local;    // with library_stages: one local signature per sample
+  LocalRecipe local_recipe; // with library_stages: what makes `local` again from `samples` (stored)
   SegmentLabels segments;   // with library_stages: segment of every face and sample
   RemovalSignatures removal;  // with library_stages: D3 without each segment (library/removal_d3.h)
   double seconds = 0;   // wall time of analyze_mesh (analyze_file: with loading)
@@ -52,7 +54,8 @@ struct ShapeAnalysis {
 };
 
 // The library stages alone (segmentation, local signatures, removal signatures) on a mesh in
-// unit-cube coordinates whose samples already have SDF; fills a.local, a.segments, a.removal.
+// unit-cube coordinates whose samples already have SDF; fills a.local, a.local_recipe,
+// a.segments, a.removal.
 void run_library_stages(ShapeAnalysis& a, const AnalyzeOptions& options);
 
 // Runs the pipeline on `mesh` (original coordinates). Throws InputError when the mesh has

@@ -20,6 +20,7 @@
 #include "library/removal_d3.h"
 #include "library/segment_labels.h"
 #include "library/store.h"
+#include "descriptors/local_recipe.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -98,6 +99,24 @@ bool local_intact(const LibraryStore& store, std::int64_t id) {
   return blob_decodes(store, id, kBlobLocal, [](const std::vector<std::uint8_t>& b) { LocalSignatures::from_bytes(b); });
 }
 
+// Whether model `id`'s local signature recipe is readable and made for its stored samples.
+bool recipe_intact(const LibraryStore& store, std::int64_t id) {
+  const auto samples = store.get_blob(id, kBlobSamples);
+  return samples && blob_decodes(store, id, kBlobLocalRecipe, [&](const std::vector<std::uint8_t>& b) {
+           if (LocalRecipe::from_bytes(b).size() != samples_from_bytes(*samples).size())
+             throw InputError("recipe of another sample count");
+         });
+}
+
+// What an unchanged model of an older library still needs (IndexResult::upgraded).
+struct Upgrade {
+  bool stages = false;      // segments, recipe and removal signatures: the library stages on the mesh
+  bool recipe = false;      // only the local signature recipe (its stored signatures are whole)
+  bool removal = false;     // the removal signatures (from the stored samples and segments)
+  bool drop_local = false;  // delete its stored local signatures (the recipe replaces them)
+  bool any() const { return stages || recipe || removal || drop_local; }
+};
+
 }  // namespace
 
 IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& library, const IndexOptions& options,
@@ -122,8 +141,8 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     fs::path path;
     std::string hash;
     bool existed;
-    std::int64_t upgrade_id = 0;  // > 0: unchanged model that only lacks the library stages
-    bool removal_only = false;    // ... and of them only the removal signatures
+    std::int64_t upgrade_id = 0;  // > 0: unchanged model that only lacks some library stages
+    Upgrade upgrade;              // ... which
     bool repair = false;          // unchanged, but its stored signatures or samples are damaged
   };
   std::vector<Job> jobs;
@@ -159,28 +178,35 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     const auto rec = store.find_by_path(f.string());
     if (rec && rec->hash == hash && !options.force && !settings_changed) {
       if (!base_blobs_intact(store, rec->id)) {
-        jobs.push_back({f, hash, true, 0, false, true});
+        jobs.push_back({f, hash, true, 0, {}, true});
         continue;
       }
       const auto kinds = store.blob_kinds(rec->id);
       auto has = [&](const char* kind) { return std::count(kinds.begin(), kinds.end(), kind) > 0; };
       const std::optional<SegmentLabels> segments = has(kBlobSegments) ? stored_segments(store, rec->id) : std::nullopt;
-      const bool stages = segments && local_intact(store, rec->id);
-      if (!options.analyze.library_stages ||
-          (stages && has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal, *segments))) {
+      Upgrade u;
+      if (options.analyze.library_stages) {
+        const bool recipe = segments && recipe_intact(store, rec->id);
+        u.stages = !segments || (!recipe && !local_intact(store, rec->id));
+        u.recipe = !u.stages && !recipe;
+        u.removal = !u.stages && !(has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal, *segments));
+        u.drop_local = has(kBlobLocal);
+      }
+      if (!u.any()) {
         ++result.unchanged;
         continue;
       }
-      jobs.push_back({f, hash, true, rec->id, stages});
+      jobs.push_back({f, hash, true, rec->id, u});
       continue;
     }
-    jobs.push_back({f, hash, rec.has_value()});
+    jobs.push_back({f, hash, rec.has_value(), 0, {}, false});
   }
 
   const std::size_t total = files.size();
   std::atomic<std::size_t> done{static_cast<std::size_t>(result.unchanged + result.failed + result.refused_before)};
   if (progress) progress(done, total);
   std::atomic<long long> analyzed{0};
+  std::atomic<int> dropped_local{0};  // models whose stored local signatures gave way to a recipe
   double cpu_total = 0;
   const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
@@ -195,26 +221,31 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
         const auto t_up = std::chrono::steady_clock::now();
         const auto samples = store.get_blob(job.upgrade_id, kBlobSamples);
         if (!samples) throw InputError(job.path.string() + ": stored samples are missing; re-index with --force");
+        const Upgrade& u = job.upgrade;
         BlobMap add;
-        if (job.removal_only) {
-          // Only the removal signatures: from the samples and segments alone (about 8 ms).
-          const auto segments = store.get_blob(job.upgrade_id, kBlobSegments);
-          if (!segments) throw InputError(job.path.string() + ": stored segments are missing; re-index with --force");
-          add[kBlobRemoval] = removal_signatures(samples_from_bytes(*samples), segment_labels_from_bytes(*segments).sample_segment,
-                                                 per_shape.removal)
-                                  .to_bytes();
-        } else {
-          // Segments, local and removal signatures: the library stages on the mesh.
+        if (u.stages) {
+          // Segments, local signature recipe and removal signatures: the library stages on the mesh.
           ShapeAnalysis a;
           a.mesh = load_mesh(job.path).mesh;
           apply_transform(a.mesh, store.find_by_id(job.upgrade_id)->transform);
           a.samples = samples_from_bytes(*samples);
           run_library_stages(a, per_shape);
-          add = {{kBlobLocal, a.local.to_bytes()},
+          add = {{kBlobLocalRecipe, a.local_recipe.to_bytes()},
                  {kBlobSegments, segment_labels_to_bytes(a.segments)},
                  {kBlobRemoval, a.removal.to_bytes()}};
+        } else {
+          const SampleSet stored = samples_from_bytes(*samples);
+          // The recipe of stored signatures: their normal signs from the samples alone.
+          if (u.recipe) add[kBlobLocalRecipe] = LocalRecipe::of(stored, per_shape.local).to_bytes();
+          if (u.removal) {
+            // From the samples and segments alone (about 8 ms).
+            const auto segments = store.get_blob(job.upgrade_id, kBlobSegments);
+            if (!segments) throw InputError(job.path.string() + ": stored segments are missing; re-index with --force");
+            add[kBlobRemoval] = removal_signatures(stored, segment_labels_from_bytes(*segments).sample_segment, per_shape.removal).to_bytes();
+          }
         }
-        store.add_blobs(job.upgrade_id, add);
+        store.add_blobs(job.upgrade_id, add, u.drop_local ? std::vector<std::string>{kBlobLocal} : std::vector<std::string>{});
+        if (u.drop_local) ++dropped_local;
         std::lock_guard<std::mutex> lock(mu);
         ++result.upgraded;
         cpu_total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t_up).count();
@@ -257,6 +288,8 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (progress) progress(d, total);
   });
   result.cpu_seconds_per_model = analyzed > 0 ? cpu_total / static_cast<double>(analyzed) : 0;
+  // A library whose stored local signatures gave way to recipes is mostly free pages.
+  if (dropped_local > 0) result.bytes_reclaimed = store.reclaim_free_space();
   if (options.store_graph) {
     // The models are written either way; a graph that cannot be stored is built at load.
     try {

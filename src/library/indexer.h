@@ -32,7 +32,9 @@ struct IndexResult {
   int added = 0;        // files new to the library
   int updated = 0;      // files whose content changed (or forced)
   int unchanged = 0;    // skipped: same path and content hash
-  int upgraded = 0;     // unchanged files that only needed new stages (e.g. segments)
+  int upgraded = 0;     // unchanged files that only needed new stages (e.g. segments, or the
+                        // local signature recipe in place of stored local signatures)
+  std::int64_t bytes_reclaimed = 0;  // the library file shrank by this much (free pages given back)
   int repaired = 0;     // unchanged files whose stored data was damaged, made again
   int failed = 0;       // files that could not be used now (see errors)
   int refused_before = 0;  // unchanged files that failed before, passed over (in errors, `earlier`)

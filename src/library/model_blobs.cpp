@@ -9,7 +9,7 @@ BlobMap model_blobs(const ShapeAnalysis& a) {
   b[kBlobD3] = a.d3.to_bytes();
   b[kBlobD2] = a.d2.to_bytes();
   b[kBlobSamples] = samples_to_bytes(a.samples);
-  if (!a.local.empty()) b[kBlobLocal] = a.local.to_bytes();
+  if (!a.local_recipe.empty()) b[kBlobLocalRecipe] = a.local_recipe.to_bytes();
   if (!a.segments.face_segment.empty()) b[kBlobSegments] = segment_labels_to_bytes(a.segments);
   if (!a.removal.d3.empty()) b[kBlobRemoval] = a.removal.to_bytes();
   return b;

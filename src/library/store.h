@@ -127,9 +127,15 @@ class LibraryStore {
   std::int64_t put_model(const ModelRecord& rec, const BlobMap& blobs, Stamp stamp = Stamp::kNow);
 
   // Adds or replaces blobs of the given kinds for an existing model, keeping its other
-  // kinds (e.g. segments added to an old library without recomputing signatures).
+  // kinds (e.g. segments added to an old library without recomputing signatures), and
+  // deletes its blobs of the kinds in `remove`, in one transaction.
   // Returns false when no model has that id.
-  bool add_blobs(std::int64_t model_id, const BlobMap& blobs);
+  bool add_blobs(std::int64_t model_id, const BlobMap& blobs, const std::vector<std::string>& remove = {});
+
+  // Gives the file's free pages back (VACUUM) when they are at least `min_free_share` of it
+  // (deleted blobs leave free pages; SQLite reuses but never returns them). Needs no other
+  // writer. Returns the bytes the file shrank by (0: not compacted).
+  std::int64_t reclaim_free_space(double min_free_share = 0.25);
 
   // Deletes one kind of blob from every model (e.g. to recompute it); returns rows removed.
   std::int64_t remove_blob_kind(const std::string& kind);

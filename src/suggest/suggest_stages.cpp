@@ -98,8 +98,8 @@ RetrievalWalk retrieve_walk(const SuggestQuery& query, const SuggestionLibrary& 
 int unusable_reason(const SuggestionLibrary& library, int mi, const LocalSignatures& query_local) {
   const SuggestionModel& m = library.model(mi);
   if (m.num_segments == 0 || static_cast<int>(m.sample_segment.size()) != m.samples.size()) return 1;
-  const LocalSignatures& l = library.local(mi);
-  return l.size() != m.samples.size() || l.size() == 0 || !l.compatible(query_local) ? 2 : 0;
+  const auto l = library.local(mi);
+  return l->size() != m.samples.size() || l->size() == 0 || !l->compatible(query_local) ? 2 : 0;
 }
 
 QueryIndex index_query(const SuggestQuery& query, const SuggestionLibrary& library, const std::vector<int>& walk,
@@ -117,7 +117,7 @@ QueryIndex index_query(const SuggestQuery& query, const SuggestionLibrary& libra
   q.voter_matches.resize(q.voters.size());
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, q.voters.size(), [&](std::size_t k) {
-      q.voter_matches[k] = q.index->match(library.local(q.voters[k]));
+      q.voter_matches[k] = q.index->match(*library.local(q.voters[k]));
     }, tbb::simple_partitioner());
   });
   std::vector<const MatX3f*> positions;
@@ -214,7 +214,7 @@ ModelScoring score_model(const SuggestionLibrary& library, int mi, const QueryIn
     const CorrespondenceIndex& index = *query.index;
     const auto kept = std::find(query.voters.begin(), query.voters.end(), mi);
     const CorrespondenceResult cr = kept != query.voters.end() ? query.voter_matches[at(static_cast<int>(kept - query.voters.begin()))]
-                                                               : index.match(library.local(mi));
+                                                               : index.match(*library.local(mi));
     const std::vector<float> means = segment_means(cr, index.query().size(), m, t);
     std::vector<float> gain = t.removal_weight > 0 ? removal_gain : std::vector<float>();
     gain.resize(means.size(), 0.0f);

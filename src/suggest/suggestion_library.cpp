@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <list>
 #include <mutex>
 #include <optional>
 #include <unordered_map>
@@ -15,10 +16,45 @@
 
 namespace inspire {
 
+// The cache of lazily made local signatures: least recently used first out past the budget.
 struct SuggestionLibrary::Lazy {
-  LibraryStore store;                        // own read-only handle (thread-safe)
-  std::unique_ptr<std::once_flag[]> loaded;  // per model
-  std::vector<LocalSignatures> local;        // per model, filled once under loaded[i]
+  explicit Lazy(LibraryStore s) : store(std::move(s)) {}
+  LibraryStore store;                      // own read-only handle (thread-safe)
+  std::size_t budget = 0;                  // bytes of rows kept
+  std::unique_ptr<std::mutex[]> making;    // per model: held while one thread makes its signatures
+  std::mutex mu;                           // guards what follows
+  std::list<int> recent;                   // kept models, most recently used first
+  struct Entry {
+    std::shared_ptr<const LocalSignatures> local;
+    std::list<int>::iterator at;           // its place in `recent`
+  };
+  std::unordered_map<int, Entry> kept;
+  std::size_t bytes = 0;                   // rows of the kept signatures
+
+  std::shared_ptr<const LocalSignatures> find(int i) {
+    std::lock_guard lock(mu);
+    const auto it = kept.find(i);
+    if (it == kept.end()) return nullptr;
+    recent.splice(recent.begin(), recent, it->second.at);
+    return it->second.local;
+  }
+  void keep(int i, std::shared_ptr<const LocalSignatures> local) {
+    std::lock_guard lock(mu);
+    bytes += local->memory_bytes();
+    recent.push_front(i);
+    kept[i] = {std::move(local), recent.begin()};
+    while (bytes > budget && recent.size() > 1) {
+      const auto last = kept.find(recent.back());
+      bytes -= last->second.local->memory_bytes();
+      kept.erase(last);
+      recent.pop_back();
+    }
+  }
+  // Whether one more model of the mean size kept so far fits without dropping another.
+  bool room() {
+    std::lock_guard lock(mu);
+    return kept.empty() || bytes + bytes / kept.size() <= budget;
+  }
 };
 
 struct SuggestionLibrary::Damage {
@@ -56,9 +92,8 @@ struct PairKeyHash {
 }  // namespace
 
 struct SuggestionLibrary::Affinities {
-  std::mutex mutex;  // guards both maps
+  std::mutex mutex;  // guards the map
   std::unordered_map<PairKey, std::shared_ptr<const SegmentAffinity>, PairKeyHash> kept;  // affinity()'s arguments -> affinity
-  std::unordered_map<std::uint64_t, std::shared_ptr<const ConsensusSamples>> samples;  // (model, stride) -> its subsample
 };
 
 void finish_segment_stats(SuggestionModel& m) {
@@ -106,22 +141,14 @@ std::shared_ptr<const SegmentAffinity> SuggestionLibrary::affinity(int a, int b,
     std::lock_guard lock(affinities_->mutex);
     if (auto it = affinities_->kept.find(pair); it != affinities_->kept.end()) return it->second;
   }
-  // The subsampled signatures of a model (250 rows of 5 KB each at stride 12), kept like the
-  // pairs until kMaxKeptAffinities pairs are kept; made outside the lock, so two threads may
-  // make the same one (the first kept wins).
+  // The subsampled signatures of a model (250 rows of 3.5 KB each at stride 12), copied from its
+  // local signatures for this pair only (kept per model they would grow with every model any
+  // query's consensus ever met: about 0.9 MB each).
   auto subsample = [&](int i) -> std::shared_ptr<const ConsensusSamples> {
-    const std::uint64_t k = (static_cast<std::uint64_t>(i) << 16) ^ static_cast<std::uint64_t>(stride);
-    {
-      std::lock_guard lock(affinities_->mutex);
-      if (auto it = affinities_->samples.find(k); it != affinities_->samples.end()) return it->second;
-    }
     const SuggestionModel& m = models_[static_cast<std::size_t>(i)];
-    const LocalSignatures& l = local(i);
-    if (m.num_segments == 0 || l.empty() || l.size() != static_cast<int>(m.sample_segment.size())) return nullptr;
-    auto made = std::make_shared<const ConsensusSamples>(consensus_samples(l, m.sample_segment, m.num_segments, stride));
-    std::lock_guard lock(affinities_->mutex);
-    if (affinities_->kept.size() >= kMaxKeptAffinities) return made;
-    return affinities_->samples.emplace(k, std::move(made)).first->second;
+    const auto l = local(i);
+    if (m.num_segments == 0 || l->empty() || l->size() != static_cast<int>(m.sample_segment.size())) return nullptr;
+    return std::make_shared<const ConsensusSamples>(consensus_samples(*l, m.sample_segment, m.num_segments, stride));
   };
   const auto sa = subsample(a), sb = subsample(b);
   if (!sa || !sb || !sa->local.compatible(sb->local)) return nullptr;
@@ -177,34 +204,52 @@ void SuggestionLibrary::note_damaged(DamagedModel d) const {
   damage_->list.push_back(std::move(d));
 }
 
-const LocalSignatures& SuggestionLibrary::local(int i) const {
+LocalSignatures SuggestionLibrary::make_local(int i) const {
   const auto k = static_cast<std::size_t>(i);
-  if (!lazy_) return models_[k].local;
-  std::call_once(lazy_->loaded[k], [&] {
-    const ModelRecord& rec = index_.models()[k];
+  const SuggestionModel& m = models_[k];
+  const ModelRecord& rec = index_.models()[k];
+  try {
+    if (!m.local_recipe.empty()) return m.local_recipe.make(m.samples);  // one thread: models run in parallel
     if (const auto blob = lazy_->store.get_blob(rec.id, kBlobLocal)) {
-      try {
-        LocalSignatures l = LocalSignatures::from_bytes(*blob);
-        if (l.size() == models_[k].samples.size()) lazy_->local[k] = std::move(l);  // else re-indexed since load
-      } catch (const InputError& e) {
-        note_damaged({rec.path, damage_message(lazy_->store, rec, "local signatures", e.what())});
-      }
+      LocalSignatures l = LocalSignatures::from_bytes(*blob);
+      if (l.size() == m.samples.size()) return l;  // else re-indexed since load
     }
-  });
-  return lazy_->local[k];
+  } catch (const InputError& e) {
+    note_damaged({rec.path, damage_message(lazy_->store, rec, "local signatures", e.what())});
+  }
+  return {};
+}
+
+std::shared_ptr<const LocalSignatures> SuggestionLibrary::local(int i) const {
+  const auto k = static_cast<std::size_t>(i);
+  if (!lazy_) return {std::shared_ptr<const void>(), &models_[k].local};  // not owning: the library keeps them
+  if (auto kept = lazy_->find(i)) return kept;
+  std::lock_guard making(lazy_->making[k]);
+  if (auto kept = lazy_->find(i)) return kept;  // made by another thread meanwhile
+  auto made = std::make_shared<const LocalSignatures>(make_local(i));
+  lazy_->keep(i, made);
+  return made;
+}
+
+std::size_t SuggestionLibrary::local_bytes() const {
+  if (lazy_) {
+    std::lock_guard lock(lazy_->mu);
+    return lazy_->bytes;
+  }
+  std::size_t bytes = 0;
+  for (const SuggestionModel& m : models_) bytes += m.local.memory_bytes();
+  return bytes;
 }
 
 int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>& keep_going) const {
-  std::size_t bytes = 0;
   for (int i = 0; i < size(); ++i) {
     try {
-      const LocalSignatures& l = local(i);
-      bytes += l.memory_bytes();
+      if (!lazy_ || lazy_->room()) local(i);
       segment_shapes(i);
     } catch (const std::exception&) {
       // Defensive: local() and segment_shapes() pass damaged data over themselves.
     }
-    if (keep_going && !keep_going(i + 1, size(), bytes)) return i + 1;
+    if (keep_going && !keep_going(i + 1, size(), local_bytes())) return i + 1;
   }
   return size();
 }
@@ -214,8 +259,14 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
   // re-ranking graph, over the usable models only); so are those whose samples or segments
   // (read here, once) or eagerly read local signatures fail their check.
   std::unordered_set<std::int64_t> unusable;
-  for (const char* kind : {kBlobSamples, kBlobLocal, kBlobSegments})
+  for (const char* kind : {kBlobSamples, kBlobSegments})
     for (std::int64_t id : store.models_without(kind)) unusable.insert(id);
+  {
+    const std::vector<std::int64_t> no_recipe = store.models_without(kBlobLocalRecipe);
+    const std::unordered_set<std::int64_t> without(no_recipe.begin(), no_recipe.end());
+    for (std::int64_t id : store.models_without(kBlobLocal))
+      if (without.count(id)) unusable.insert(id);  // neither a recipe nor stored signatures
+  }
   int skipped = 0;
   std::vector<DamagedModel> damaged;
   std::unordered_map<std::int64_t, SuggestionModel> read;
@@ -226,8 +277,9 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
     }
     const auto samples = store.get_blob(rec.id, kBlobSamples);
     const auto segs = store.get_blob(rec.id, kBlobSegments);
-    const auto local = options.lazy_local ? std::optional<std::vector<std::uint8_t>>{} : store.get_blob(rec.id, kBlobLocal);
-    if (!samples || !segs || (!options.lazy_local && !local)) {
+    const auto recipe = store.get_blob(rec.id, kBlobLocalRecipe);
+    const auto local = options.lazy_local || recipe ? std::optional<std::vector<std::uint8_t>>{} : store.get_blob(rec.id, kBlobLocal);
+    if (!samples || !segs || (!options.lazy_local && !recipe && !local)) {
       ++skipped;  // removed by another process since the listing
       return false;
     }
@@ -237,6 +289,13 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
       const SegmentLabels labels = segment_labels_from_bytes(*segs);
       m.face_segment = labels.face_segment;
       m.sample_segment = labels.sample_segment;
+      if (recipe) {
+        m.local_recipe = LocalRecipe::from_bytes(*recipe);
+        if (m.local_recipe.size() != m.samples.size())
+          throw InputError("local signature recipe made for " + std::to_string(m.local_recipe.size()) + " samples, the model has " +
+                           std::to_string(m.samples.size()));
+        if (!options.lazy_local) m.local = m.local_recipe.make(m.samples, 0);
+      }
       if (local) m.local = LocalSignatures::from_bytes(*local);
     } catch (const InputError& e) {
       damaged.push_back({rec.path, damage_message(store, rec, "samples, segments or local signatures", e.what())});
@@ -263,9 +322,9 @@ SuggestionLibrary SuggestionLibrary::load(const LibraryStore& store, const Sugge
   for (const DamagedModel& d : lib.index_.damaged()) lib.note_damaged(d);
   for (DamagedModel& d : damaged) lib.note_damaged(std::move(d));
   if (options.lazy_local) {
-    lib.lazy_ = std::make_unique<Lazy>(Lazy{LibraryStore::open(store.path(), OpenMode::kReadOnly),
-                                            std::make_unique<std::once_flag[]>(static_cast<std::size_t>(lib.size())),
-                                            std::vector<LocalSignatures>(static_cast<std::size_t>(lib.size()))});
+    lib.lazy_ = std::make_unique<Lazy>(LibraryStore::open(store.path(), OpenMode::kReadOnly));
+    lib.lazy_->budget = options.local_cache_mb << 20;
+    lib.lazy_->making = std::make_unique<std::mutex[]>(static_cast<std::size_t>(lib.size()));
   }
   return lib;
 }

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "descriptors/histogram_pyramid.h"
+#include "descriptors/local_recipe.h"
 #include "descriptors/local_signature.h"
 #include "library/library_index.h"
 #include "library/removal_d3.h"
@@ -24,6 +25,8 @@ struct SuggestionModel {
   SampleSet samples;                  // N samples, unit cube, with SDF
   LocalSignatures local;              // N local signatures (descriptors/local_signature.h); empty
                                       // in a lazily loaded library (use SuggestionLibrary::local)
+  LocalRecipe local_recipe;           // what makes them from `samples` (read at load); empty for
+                                      // a library that stored the signatures themselves
   std::vector<int> face_segment;      // F segment labels of the model's faces
   std::vector<int> sample_segment;    // N segment labels of the samples
   int num_segments = 0;
@@ -34,24 +37,30 @@ struct SuggestionModel {
 };
 
 struct SuggestionLibraryOptions {
-  // Read each model's local signatures (about 1 MB stored, 10 MB unpacked) from the store the
-  // first time a query needs them instead of all at load time: one query touches 12 to 60 of
+  // Make each model's local signatures (10 MB each in memory) from its samples and stored
+  // recipe the first time a query needs them (about 40-60 ms of one core; a library that stored
+  // the signatures: read and unpacked) instead of all at load time: one query touches 12 to 60 of
   // the library's models, so `inspire suggest` starts in a fraction of the time and memory.
   bool lazy_local = true;
+  // Lazily made local signatures kept for later queries, least recently used dropped past this
+  // (MB of signature rows; at least the last one made is kept). 1536: about 150 models.
+  std::size_t local_cache_mb = 1536;
 };
 
 // Owns all models' data (and, when lazy, its own read-only handle on the library file, which
 // must stay in place while the library is used). Immutable after construction except for the
-// lazily loaded local signatures, the removal signatures and the segment shapes, each made once
-// under std::call_once, and the kept model-to-model affinities (under a mutex): every const method
-// is safe from several threads at once.
+// cache of lazily made local signatures (under a mutex, one thread making a given model's), the
+// removal signatures and the segment shapes, each made once under std::call_once, and the kept
+// model-to-model affinities (under a mutex): every const method is safe from several threads at
+// once.
 class SuggestionLibrary {
  public:
-  // Loads every model that has samples, local signatures and segments (models indexed before
-  // segmentation existed are skipped and counted in skipped()). A model whose signatures,
-  // samples or segments are damaged is left out and listed in damaged(); damaged removal
-  // signatures are made again on first use; lazily read local signatures found damaged leave
-  // that model without them (local() empty) and list it too. The rest is served.
+  // Loads every model that has samples, segments and a local signature recipe (or, from an
+  // older library, stored local signatures); models indexed before segmentation existed are
+  // skipped and counted in skipped(). A model whose signatures, samples, segments or recipe are
+  // damaged is left out and listed in damaged(); damaged removal signatures are made again on
+  // first use; lazily read stored local signatures found damaged leave that model without them
+  // (local() empty) and list it too. The rest is served.
   static SuggestionLibrary load(const LibraryStore& store, const SuggestionLibraryOptions& options = {});
   // From data in memory (evaluation); models[i] belongs to index.models()[i].
   SuggestionLibrary(LibraryIndex index, std::vector<SuggestionModel> models);
@@ -61,10 +70,13 @@ class SuggestionLibrary {
 
   const LibraryIndex& index() const { return index_; }
   const SuggestionModel& model(int i) const { return models_[static_cast<std::size_t>(i)]; }
-  // The local signatures of model i (read from the store on first use when lazy). Empty when
-  // the model's signatures vanished from the store since load (re-indexed meanwhile) or are
-  // damaged (then listed in damaged()).
-  const LocalSignatures& local(int i) const;
+  // The local signatures of model i (when lazy: made on first use, or read from an older
+  // library, and kept in the cache of SuggestionLibraryOptions::local_cache_mb). Never null;
+  // empty when the model's signatures vanished from the store since load (re-indexed meanwhile)
+  // or are damaged (then listed in damaged()). The handle keeps them alive past eviction.
+  std::shared_ptr<const LocalSignatures> local(int i) const;
+  // Bytes of local signature rows held by the cache (lazy), or by every model (not lazy).
+  std::size_t local_bytes() const;
   int size() const { return index_.size(); }
   int skipped() const { return skipped_; }
   // Models passed over for damaged data so far (at load, and found since by local()), each
@@ -90,12 +102,12 @@ class SuggestionLibrary {
   // use and kept (3000 samples in 8 segments: about 8 ms of one core and 57 KB serialized,
   // signature_bench BM_SegmentShapes). Safe from several threads at once.
   const std::vector<Signature>& segment_shapes(int i) const;
-  // Reads every model's local signatures and makes its segment shapes now (what a query would
-  // otherwise wait for on its first use of the model), model by model in index order, calling
-  // keep_going(models done, models, bytes of local signatures read so far) after each; stops
-  // early when it returns false. Returns the models done. About 10 MB of memory per model once done. Safe beside queries (the per-model
-  // once flags), and from several threads at once. A model whose data is damaged is passed
-  // over here (a query that uses it gets the error).
+  // Makes every model's segment shapes now, and its local signatures while the cache has room
+  // (what a query would otherwise wait for on its first use of the model), model by model in
+  // index order, calling keep_going(models done, models, local_bytes()) after each; stops early
+  // when it returns false. Returns the models done. Safe beside queries, and from several
+  // threads at once. A model whose data is damaged is passed over here (a query that uses it
+  // gets the error).
   int warm_up(const std::function<bool(int done, int total, std::size_t bytes)>& keep_going = {}) const;
   static constexpr std::size_t kMaxKeptAffinities = 200000;
 
@@ -108,13 +120,14 @@ class SuggestionLibrary {
   struct Damage;                  // damaged(): the list and its mutex
   std::unique_ptr<Damage> damage_;
   void note_damaged(DamagedModel d) const;
-  struct Lazy;                  // the store handle and per-model once flags
+  struct Lazy;                  // the store handle and the cache of made local signatures
   std::unique_ptr<Lazy> lazy_;  // null: every model's local signatures are in models_
+  LocalSignatures make_local(int i) const;  // lazy: model i's from its recipe or stored blob
   struct Removal;                  // removal(): per-model once flags and kept signatures
   std::unique_ptr<Removal> removal_;
   struct Shapes;                  // segment_shapes(): per-model once flags and kept signatures
   std::unique_ptr<Shapes> shapes_;
-  struct Affinities;                  // affinity(): kept pairs and each model's subsampled signatures
+  struct Affinities;                  // affinity(): kept pairs
   std::unique_ptr<Affinities> affinities_;
 };
 

@@ -394,7 +394,8 @@ TEST(ServerApi, WarmUpPassesOverADamagedModel) {
   fs::copy_file(server_test_library(), copy, fs::copy_options::overwrite_existing);
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
-    ASSERT_TRUE(rw.add_blobs(rw.models().front().id, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}));
+    // Stored signatures of a library older than recipes, damaged: found when first read.
+    ASSERT_TRUE(rw.add_blobs(rw.models().front().id, {{kBlobLocal, std::vector<std::uint8_t>{1, 2, 3, 4, 5}}}, {kBlobLocalRecipe}));
   }
   {
     ServerOptions o;

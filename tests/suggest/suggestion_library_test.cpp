@@ -69,6 +69,17 @@ SuggestionLibraryOptions eager() {
   return o;
 }
 
+// Turns a library copy into one indexed before local signature recipes: each model's local
+// signatures stored whole (LocalSignatures::to_bytes, as it was), no recipe.
+void make_older(const fs::path& library) {
+  LibraryStore rw = LibraryStore::open(library, OpenMode::kReadWrite);
+  for (const ModelRecord& rec : rw.models()) {
+    const SampleSet samples = samples_from_bytes(*rw.get_blob(rec.id, kBlobSamples));
+    const LocalRecipe recipe = LocalRecipe::from_bytes(*rw.get_blob(rec.id, kBlobLocalRecipe));
+    ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobLocal, recipe.make(samples).to_bytes()}}, {kBlobLocalRecipe}));
+  }
+}
+
 }  // namespace
 
 TEST(SuggestionLibrary, LazyLocalSignaturesEqualEagerOnes) {
@@ -79,11 +90,47 @@ TEST(SuggestionLibrary, LazyLocalSignaturesEqualEagerOnes) {
   ASSERT_EQ(eager.size(), 6);
   EXPECT_EQ(lazy.skipped(), 0);
   for (int i = 0; i < lazy.size(); ++i) {
-    EXPECT_TRUE(lazy.model(i).local.empty());  // not read at load time
-    ASSERT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
-    EXPECT_EQ(lazy.local(i).to_bytes(), eager.local(i).to_bytes());
-    EXPECT_EQ(&lazy.local(i), &lazy.local(i));  // read once, then kept
+    EXPECT_TRUE(lazy.model(i).local.empty());  // not made at load time
+    ASSERT_EQ(lazy.local(i)->size(), lazy.model(i).samples.size());
+    EXPECT_EQ(lazy.local(i)->to_bytes(), eager.local(i)->to_bytes());
+    EXPECT_EQ(lazy.local(i).get(), lazy.local(i).get());  // made once, then kept
+    // Made from the stored samples: exactly what the analysis computes of them.
+    const LocalSignatures direct = compute_local_signatures(lazy.model(i).samples).signatures;
+    ASSERT_EQ(direct.size(), lazy.local(i)->size());
+    for (int r = 0; r < direct.size(); r += 97)
+      EXPECT_TRUE(std::equal(direct.row(r), direct.row(r) + direct.stride(), lazy.local(i)->row(r))) << i << ":" << r;
   }
+  // Only a recipe per model is stored, a few hundred bytes.
+  for (const ModelRecord& rec : store.models()) {
+    EXPECT_FALSE(store.get_blob(rec.id, kBlobLocal)) << rec.path;
+    EXPECT_LT(store.get_blob(rec.id, kBlobLocalRecipe)->size(), 1000u) << rec.path;
+  }
+}
+
+TEST(SuggestionLibrary, TheCacheKeepsItsBudgetAndHandlesOutliveEviction) {
+  const LibraryStore store = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  SuggestionLibraryOptions o;
+  o.local_cache_mb = 0;  // only the last one made is kept
+  const SuggestionLibrary lib = SuggestionLibrary::load(store, o);
+  const auto first = lib.local(0);
+  const std::vector<std::uint8_t> first_bytes = first->to_bytes();
+  EXPECT_EQ(lib.local_bytes(), first->memory_bytes());
+  const auto second = lib.local(1);
+  EXPECT_EQ(lib.local_bytes(), second->memory_bytes());  // the first was dropped ...
+  EXPECT_EQ(first->to_bytes(), first_bytes);             // ... but the handle still holds it
+  const auto again = lib.local(0);
+  EXPECT_NE(again.get(), first.get());  // made again
+  EXPECT_EQ(again->to_bytes(), first_bytes);
+  // A budget of two models' rows keeps the two used last.
+  o.local_cache_mb = (2 * first->memory_bytes() + (1u << 20) - 1) >> 20;
+  const SuggestionLibrary two = SuggestionLibrary::load(store, o);
+  const auto a = two.local(0), b = two.local(1);
+  EXPECT_EQ(two.local(0).get(), a.get());
+  EXPECT_EQ(two.local(1).get(), b.get());
+  two.local(2);  // drops model 0, the least recently used
+  EXPECT_EQ(two.local(1).get(), b.get());
+  EXPECT_NE(two.local(0).get(), a.get());
+  EXPECT_LE(two.local_bytes(), o.local_cache_mb << 20);
 }
 
 TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSuggestions) {
@@ -102,9 +149,87 @@ TEST(SuggestionLibrary, LazyLoadingIsSafeFromSeveralThreadsAndGivesTheSameSugges
   for (std::size_t k = 0; k < a.suggestions.size(); ++k) EXPECT_EQ(a.suggestions[k].id, b.suggestions[k].id);
 }
 
-// A damaged model is one damaged model: passed over with a message naming it, the rest served.
+// A damaged or truncated recipe: the model is left out at load and named, the rest served, until
+// `inspire index` makes it again.
+TEST(SuggestionLibrary, ADamagedRecipeLeavesTheModelOutAndNamesIt) {
+  for (const bool truncated : {false, true}) {
+    const fs::path copy = library_copy("damaged_recipe.inspire");
+    std::string victim_path;
+    {
+      LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
+      const ModelRecord rec = rw.models()[1];
+      victim_path = rec.path;
+      std::vector<std::uint8_t> blob = *rw.get_blob(rec.id, kBlobLocalRecipe);
+      if (truncated) {
+        blob.resize(blob.size() - 20);
+      } else {
+        blob[blob.size() / 2] ^= 0x10;
+      }
+      ASSERT_TRUE(rw.add_blobs(rec.id, {{kBlobLocalRecipe, blob}}));
+    }
+    for (const bool lazily : {true, false}) {
+      const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+      const SuggestionLibrary lib = SuggestionLibrary::load(store, lazily ? SuggestionLibraryOptions{} : eager());
+      EXPECT_EQ(lib.size(), 5);
+      const auto d = lib.damaged();
+      ASSERT_EQ(d.size(), 1u);
+      EXPECT_EQ(d[0].path, victim_path);
+      EXPECT_NE(d[0].message.find(victim_path), std::string::npos) << d[0].message;
+      EXPECT_NE(d[0].message.find("local signature recipe"), std::string::npos) << d[0].message;
+      EXPECT_NE(d[0].message.find("inspire index"), std::string::npos) << d[0].message;
+      SuggestOptions so;
+      so.models = 5;
+      const SuggestQuery q = prepare_query(analyze_mesh(generate_model("Chair", 7, 2010), AnalyzeOptions{}), so);
+      EXPECT_FALSE(suggest(q, lib, so).suggestions.empty());
+    }
+    const IndexResult r = reindex(copy);
+    EXPECT_EQ(r.failed, 0);
+    EXPECT_EQ(r.upgraded, 1);
+    const LibraryStore mended = LibraryStore::open(copy, OpenMode::kReadOnly);
+    const SuggestionLibrary again = SuggestionLibrary::load(mended);
+    EXPECT_EQ(again.size(), 6);
+    EXPECT_TRUE(again.damaged().empty());
+  }
+}
+
+// A library indexed before recipes is served as it is (its stored local signatures read on first
+// use); `inspire index` replaces them by recipes without analysing the meshes again (the same
+// recipes a fresh index stores) and gives the space back.
+TEST(SuggestionLibrary, AnOlderLibraryIsServedAndUpgradedToRecipes) {
+  const fs::path copy = library_copy("older.inspire");
+  make_older(copy);
+  const auto older_size = fs::file_size(copy);
+  std::vector<std::string> before;
+  {
+    const LibraryStore store = LibraryStore::open(copy, OpenMode::kReadOnly);
+    const SuggestionLibrary lib = SuggestionLibrary::load(store);
+    ASSERT_EQ(lib.size(), 6);
+    for (int i = 0; i < lib.size(); ++i) EXPECT_EQ(lib.local(i)->size(), lib.model(i).samples.size());
+    SuggestOptions so;
+    const SuggestQuery q = prepare_query(analyze_mesh(generate_model("Chair", 7, 2010), AnalyzeOptions{}), so);
+    EXPECT_FALSE(suggest(q, lib, so).suggestions.empty());
+  }
+  const IndexResult r = reindex(copy);
+  EXPECT_EQ(r.upgraded, 6);
+  EXPECT_EQ(r.added + r.updated + r.failed, 0);
+  EXPECT_GT(r.bytes_reclaimed, 0);
+  EXPECT_LT(fs::file_size(copy), older_size / 2);
+  const LibraryStore upgraded = LibraryStore::open(copy, OpenMode::kReadOnly);
+  const LibraryStore fresh = LibraryStore::open(folder().dir / "lib.inspire", OpenMode::kReadOnly);
+  for (const ModelRecord& rec : upgraded.models()) {
+    EXPECT_FALSE(upgraded.get_blob(rec.id, kBlobLocal)) << rec.path;
+    const auto original = fresh.find_by_path(rec.path);
+    ASSERT_TRUE(original);
+    EXPECT_EQ(*upgraded.get_blob(rec.id, kBlobLocalRecipe), *fresh.get_blob(original->id, kBlobLocalRecipe)) << rec.path;
+  }
+  EXPECT_EQ(reindex(copy).unchanged, 6);  // nothing left to do
+}
+
+// An older library's damaged stored signatures: passed over with a message naming the model, the
+// rest served.
 TEST(SuggestionLibrary, DamagedLocalSignaturesPassTheModelOverAndNameIt) {
   const fs::path copy = library_copy("damaged.inspire");
+  make_older(copy);
   std::int64_t victim = 0;
   std::string victim_path;
   {
@@ -129,12 +254,12 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesPassTheModelOverAndNameIt) {
   for (int i = 0; i < lazy.size(); ++i)
     if (lazy.index().models()[static_cast<std::size_t>(i)].id == victim) at = i;
   ASSERT_GE(at, 0);
-  EXPECT_TRUE(lazy.local(at).empty());
-  EXPECT_TRUE(lazy.local(at).empty());  // the same the second time, and named once
+  EXPECT_TRUE(lazy.local(at)->empty());
+  EXPECT_TRUE(lazy.local(at)->empty());  // the same the second time, and named once
   EXPECT_TRUE(names_victim(lazy.damaged()));
   for (int i = 0; i < lazy.size(); ++i)
     if (i != at) {
-      EXPECT_EQ(lazy.local(i).size(), lazy.model(i).samples.size());
+      EXPECT_EQ(lazy.local(i)->size(), lazy.model(i).samples.size());
     }
   // A page still comes from the rest of the library, the damaged model among its candidates.
   const SuggestionLibrary warmed = SuggestionLibrary::load(store);
@@ -148,7 +273,7 @@ TEST(SuggestionLibrary, DamagedLocalSignaturesPassTheModelOverAndNameIt) {
   // `inspire index` makes the model again without --force.
   const IndexResult r = reindex(copy);
   EXPECT_EQ(r.failed, 0);
-  EXPECT_EQ(r.upgraded, 1);
+  EXPECT_EQ(r.upgraded, 6);  // the damaged one made again from its mesh, the others given recipes
   const LibraryStore mended = LibraryStore::open(copy, OpenMode::kReadOnly);
   const SuggestionLibrary again = SuggestionLibrary::load(mended, eager());
   EXPECT_EQ(again.size(), 6);
@@ -189,7 +314,7 @@ TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
   std::size_t last = 0;
   EXPECT_EQ(lazy.warm_up([&](int done, int total, std::size_t bytes) {
     EXPECT_EQ(total, lazy.size());
-    EXPECT_GT(bytes, last);  // every model adds its signatures
+    EXPECT_GT(bytes, last);  // every model adds its signatures (the cache has room for all six)
     last = bytes;
     seen.push_back(done);
     return true;
@@ -199,7 +324,7 @@ TEST(SuggestionLibrary, WarmUpReadsEveryModelInOrderAndStopsWhenTold) {
   // What it read is what a query reads.
   const SuggestionLibrary eager = SuggestionLibrary::load(store, ::eager());
   for (int i = 0; i < lazy.size(); ++i) {
-    EXPECT_EQ(lazy.local(i).to_bytes(), eager.local(i).to_bytes());
+    EXPECT_EQ(lazy.local(i)->to_bytes(), eager.local(i)->to_bytes());
     EXPECT_EQ(lazy.segment_shapes(i).size(), static_cast<std::size_t>(lazy.model(i).num_segments));
   }
   // Told to stop after the first model, it stops there.
@@ -300,7 +425,7 @@ TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStor
   {
     LibraryStore rw = LibraryStore::open(copy, OpenMode::kReadWrite);
     EXPECT_EQ(rw.remove_blob_kind(kBlobRemoval), 6);
-    for (const ModelRecord& rec : rw.models()) local_before[rec.id] = *rw.get_blob(rec.id, kBlobLocal);
+    for (const ModelRecord& rec : rw.models()) local_before[rec.id] = *rw.get_blob(rec.id, kBlobLocalRecipe);
   }
   const IndexResult r = reindex(copy);
   EXPECT_EQ(r.upgraded, 6);
@@ -313,7 +438,7 @@ TEST(SuggestionLibrary, IndexingALibraryWithoutRemovalSignaturesAddsThemFromStor
     const auto samples = samples_from_bytes(*store.get_blob(rec.id, kBlobSamples));
     const auto segs = segment_labels_from_bytes(*store.get_blob(rec.id, kBlobSegments));
     expect_same_signatures(got, removal_signatures(samples, segs.sample_segment));
-    EXPECT_EQ(*store.get_blob(rec.id, kBlobLocal), local_before[rec.id]) << "local signatures were not recomputed";
+    EXPECT_EQ(*store.get_blob(rec.id, kBlobLocalRecipe), local_before[rec.id]) << "local signatures were not recomputed";
   }
   // A second run finds nothing to do.
   EXPECT_EQ(reindex(copy).unchanged, 6);
