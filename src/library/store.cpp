@@ -146,6 +146,51 @@ std::int64_t now_unix() {
 
 }  // namespace
 
+namespace {
+
+// Judges `path` before SQLite touches it: a directory, a device, a missing file opened for
+// reading, a missing folder, or a header that is not ours or too new are InputErrors naming the
+// problem. Returns whether the file exists. A hot rollback journal means an interrupted write
+// whose header may be half-done: SQLite's recovery must run first, and the check after opening
+// decides.
+bool check_before_open(const fs::path& path, bool rw) {
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  const bool existed = fs::exists(st);
+  if (existed && fs::is_directory(st))
+    throw InputError(quoted(path) + " is a directory, not a library file");
+  if (existed && !fs::is_regular_file(st))
+    throw InputError(quoted(path) + " is not a regular file, so not a library file");
+  if (!existed) {
+    if (!rw) throw InputError("library " + quoted(path) + " does not exist");
+    fs::path dir = path.parent_path();
+    if (dir.empty()) dir = ".";
+    const fs::file_status ds = fs::status(dir, ec);
+    if (!fs::exists(ds))
+      throw InputError("cannot create library " + quoted(path) + ": directory " + quoted(dir) +
+                       " does not exist");
+    if (!fs::is_directory(ds))
+      throw InputError("cannot create library " + quoted(path) + ": " + quoted(dir) +
+                       " is not a directory");
+    return false;
+  }
+  const FileHeader h = read_header(path);
+  const bool hot_journal = nonempty_file(path.string() + "-journal");
+  if (h.size == 0 && !hot_journal) {
+    if (!rw) not_ours(path, "the file is empty");
+  } else if (!h.sqlite && !hot_journal) {
+    not_ours(path, "not an SQLite database");
+  } else if (!hot_journal) {
+    if (h.application_id != static_cast<std::uint32_t>(kLibraryApplicationId))
+      not_ours(path, "an SQLite database with application_id " + hex32(h.application_id));
+    if (h.user_version > static_cast<std::uint32_t>(kLibrarySchemaVersion))
+      too_new(path, h.user_version);
+  }
+  return true;
+}
+
+}  // namespace
+
 struct LibraryStore::Impl {
   fs::path path;
   bool read_only = true;
@@ -322,6 +367,50 @@ struct LibraryStore::Impl {
       hook("blob");
     }
   }
+
+  // Checks that the open database is an Inspire library this build reads, and creates or
+  // upgrades its schema when opened for writing (under a write transaction, re-checking what
+  // another process may have done meanwhile). An older schema opened read-only is read as it is
+  // from kOldestReadableSchemaVersion on, refused before it.
+  void check_and_upgrade_schema(const fs::path& path, bool rw, const char* doing) {
+    std::int64_t app = pragma_int("PRAGMA application_id", doing);
+    std::int64_t version = pragma_int("PRAGMA user_version", doing);
+    auto is_empty = [&] {
+      return app == 0 && version == 0 &&
+             pragma_int("SELECT count(*) FROM sqlite_master", doing) == 0;
+    };
+    auto check_ours = [&] {
+      if (app != kLibraryApplicationId)
+        not_ours(path, "an SQLite database with application_id " +
+                           hex32(static_cast<std::uint32_t>(app)));
+      if (version > kLibrarySchemaVersion) too_new(path, version);
+    };
+    const bool empty = is_empty();
+    if (!empty) check_ours();
+
+    if (empty || version < kLibrarySchemaVersion) {
+      if (!rw && !empty && version >= kOldestReadableSchemaVersion) {
+        // Read as it is: what later versions added only the indexer uses.
+      } else if (!rw) {
+        if (empty) not_ours(path, "the database is empty");
+        throw InputError("library " + quoted(path) + " has schema version " +
+                         std::to_string(version) + ", older than this build's (" +
+                         std::to_string(kLibrarySchemaVersion) +
+                         "); open it for writing once (inspire index) to upgrade it");
+      } else {
+        if (empty)  // only takes effect before the first page is written
+          exec(("PRAGMA page_size = " + std::to_string(kPageSize)).c_str(), doing);
+        Txn txn(*this, empty ? "cannot create" : "upgrading the schema");
+        // Another process may have created or upgraded it while we waited for the lock.
+        app = pragma_int("PRAGMA application_id", doing);
+        version = pragma_int("PRAGMA user_version", doing);
+        const bool still_empty = is_empty();
+        if (!still_empty) check_ours();
+        if (still_empty || version < kLibrarySchemaVersion) migrate(still_empty ? 0 : version);
+        txn.commit();
+      }
+    }
+  }
 };
 
 #define INSPIRE_MODEL_COLUMNS \
@@ -334,42 +423,7 @@ LibraryStore::~LibraryStore() = default;
 
 LibraryStore LibraryStore::open(const fs::path& path, OpenMode mode) {
   const bool rw = mode == OpenMode::kReadWrite;
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  const bool existed = fs::exists(st);
-  if (existed && fs::is_directory(st))
-    throw InputError(quoted(path) + " is a directory, not a library file");
-  if (existed && !fs::is_regular_file(st))
-    throw InputError(quoted(path) + " is not a regular file, so not a library file");
-
-  if (!existed) {
-    if (!rw) throw InputError("library " + quoted(path) + " does not exist");
-    fs::path dir = path.parent_path();
-    if (dir.empty()) dir = ".";
-    const fs::file_status ds = fs::status(dir, ec);
-    if (!fs::exists(ds))
-      throw InputError("cannot create library " + quoted(path) + ": directory " + quoted(dir) +
-                       " does not exist");
-    if (!fs::is_directory(ds))
-      throw InputError("cannot create library " + quoted(path) + ": " + quoted(dir) +
-                       " is not a directory");
-  } else {
-    // Judge the file from its header before SQLite touches it. A hot rollback journal
-    // means an interrupted write whose header may be half-done: SQLite's recovery must
-    // run first, and the check after opening decides.
-    const FileHeader h = read_header(path);
-    const bool hot_journal = nonempty_file(path.string() + "-journal");
-    if (h.size == 0 && !hot_journal) {
-      if (!rw) not_ours(path, "the file is empty");
-    } else if (!h.sqlite && !hot_journal) {
-      not_ours(path, "not an SQLite database");
-    } else if (!hot_journal) {
-      if (h.application_id != static_cast<std::uint32_t>(kLibraryApplicationId))
-        not_ours(path, "an SQLite database with application_id " + hex32(h.application_id));
-      if (h.user_version > static_cast<std::uint32_t>(kLibrarySchemaVersion))
-        too_new(path, h.user_version);
-    }
-  }
+  const bool existed = check_before_open(path, rw);
 
   auto im = std::make_unique<Impl>();
   im->path = path;
@@ -397,43 +451,7 @@ LibraryStore LibraryStore::open(const fs::path& path, OpenMode mode) {
     sqlite3_busy_timeout(im->db, kBusyTimeoutMs);
     im->exec("PRAGMA foreign_keys = ON", doing);
 
-    std::int64_t app = im->pragma_int("PRAGMA application_id", doing);
-    std::int64_t version = im->pragma_int("PRAGMA user_version", doing);
-    auto is_empty = [&] {
-      return app == 0 && version == 0 &&
-             im->pragma_int("SELECT count(*) FROM sqlite_master", doing) == 0;
-    };
-    auto check_ours = [&] {
-      if (app != kLibraryApplicationId)
-        not_ours(path, "an SQLite database with application_id " +
-                           hex32(static_cast<std::uint32_t>(app)));
-      if (version > kLibrarySchemaVersion) too_new(path, version);
-    };
-    const bool empty = is_empty();
-    if (!empty) check_ours();
-
-    if (empty || version < kLibrarySchemaVersion) {
-      if (!rw && !empty && version >= kOldestReadableSchemaVersion) {
-        // Read as it is: what later versions added only the indexer uses.
-      } else if (!rw) {
-        if (empty) not_ours(path, "the database is empty");
-        throw InputError("library " + quoted(path) + " has schema version " +
-                         std::to_string(version) + ", older than this build's (" +
-                         std::to_string(kLibrarySchemaVersion) +
-                         "); open it for writing once (inspire index) to upgrade it");
-      } else {
-        if (empty)  // only takes effect before the first page is written
-          im->exec(("PRAGMA page_size = " + std::to_string(kPageSize)).c_str(), doing);
-        Impl::Txn txn(*im, empty ? "cannot create" : "upgrading the schema");
-        // Another process may have created or upgraded it while we waited for the lock.
-        app = im->pragma_int("PRAGMA application_id", doing);
-        version = im->pragma_int("PRAGMA user_version", doing);
-        const bool still_empty = is_empty();
-        if (!still_empty) check_ours();
-        if (still_empty || version < kLibrarySchemaVersion) im->migrate(still_empty ? 0 : version);
-        txn.commit();
-      }
-    }
+    im->check_and_upgrade_schema(path, rw, doing);
 
     if (rw) {
       // The rollback journal made creation atomic; from here on WAL does (and lets
@@ -539,7 +557,7 @@ std::vector<FailureRecord> LibraryStore::failures() const {
   return out;
 }
 
-bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs, const std::vector<std::string>& remove) {
+bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs) {
   Impl& im = *impl_;
   std::lock_guard lock(im.mu);
   im.require_writable();
@@ -552,24 +570,8 @@ bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs, const 
     if (!s.step()) return false;
   }
   im.insert_blobs(model_id, blobs);
-  for (const std::string& kind : remove) {
-    Impl::Stmt s(im, "DELETE FROM blobs WHERE model_id = ? AND kind = ?", "removing blobs");
-    s.bind(1, model_id).bind(2, kind).run();
-  }
   txn.commit();
   return true;
-}
-
-std::int64_t LibraryStore::reclaim_free_space(double min_free_share) {
-  Impl& im = *impl_;
-  std::lock_guard lock(im.mu);
-  im.require_writable();
-  const std::int64_t pages = im.pragma_int("PRAGMA page_count", "reading the file size");
-  const std::int64_t free_pages = im.pragma_int("PRAGMA freelist_count", "reading the file size");
-  if (pages <= 0 || static_cast<double>(free_pages) < min_free_share * static_cast<double>(pages)) return 0;
-  const std::int64_t page = im.pragma_int("PRAGMA page_size", "reading the file size");
-  im.exec("VACUUM", "compacting the file");
-  return (pages - im.pragma_int("PRAGMA page_count", "reading the file size")) * page;
 }
 
 std::int64_t LibraryStore::remove_blob_kind(const std::string& kind) {
