@@ -557,7 +557,7 @@ std::vector<FailureRecord> LibraryStore::failures() const {
   return out;
 }
 
-bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs) {
+bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs, const std::vector<std::string>& remove) {
   Impl& im = *impl_;
   std::lock_guard lock(im.mu);
   im.require_writable();
@@ -570,8 +570,24 @@ bool LibraryStore::add_blobs(std::int64_t model_id, const BlobMap& blobs) {
     if (!s.step()) return false;
   }
   im.insert_blobs(model_id, blobs);
+  for (const std::string& kind : remove) {
+    Impl::Stmt s(im, "DELETE FROM blobs WHERE model_id = ? AND kind = ?", "removing blobs");
+    s.bind(1, model_id).bind(2, kind).run();
+  }
   txn.commit();
   return true;
+}
+
+std::int64_t LibraryStore::reclaim_free_space(double min_free_share) {
+  Impl& im = *impl_;
+  std::lock_guard lock(im.mu);
+  im.require_writable();
+  const std::int64_t pages = im.pragma_int("PRAGMA page_count", "reading the file size");
+  const std::int64_t free_pages = im.pragma_int("PRAGMA freelist_count", "reading the file size");
+  if (pages <= 0 || static_cast<double>(free_pages) < min_free_share * static_cast<double>(pages)) return 0;
+  const std::int64_t page = im.pragma_int("PRAGMA page_size", "reading the file size");
+  im.exec("VACUUM", "compacting the file");
+  return (pages - im.pragma_int("PRAGMA page_count", "reading the file size")) * page;
 }
 
 std::int64_t LibraryStore::remove_blob_kind(const std::string& kind) {
