@@ -91,7 +91,7 @@ inspire_area(synth DEPS inspire_io)
 inspire_area(library DEPS inspire_io inspire_descriptors inspire_segmentation inspire_search SQLite::SQLite3)
 inspire_area(suggest DEPS inspire_library inspire_search inspire_segmentation)
 inspire_area(assembly DEPS inspire_suggest inspire_io)
-inspire_area(eval DEPS inspire_library inspire_suggest inspire_render)
+inspire_area(eval DEPS inspire_library inspire_suggest inspire_assembly inspire_render)
 inspire_area(server DEPS inspire_suggest inspire_assembly inspire_render PkgConfig::HTTPLIB)
 # The commit a build was made from (INSPIRE_COMMIT in inspire_commit.h, for eval --results).
 add_custom_target(inspire_commit_id

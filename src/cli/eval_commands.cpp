@@ -17,6 +17,7 @@
 #include "core/tunables.h"
 #include "eval/eval_tunables.h"
 #include "inspire_commit.h"
+#include "eval/completion_eval.h"
 #include "eval/correspondence_eval.h"
 #include "eval/report_html.h"
 #include "eval/retrieval_eval.h"
@@ -47,6 +48,8 @@ struct EvalArgs {
   std::string results;     // --results FILE.csv: append one row for this run
   std::string kind;        // the eval's name
   int query_scale = QueryScaleOptions{}.models;  // suggestion: SuggestOptions::query_scale.models (0: off)
+  std::vector<std::string> distractors;  // suggestion, completion: folders of further library models
+  bool keep_model = false;  // completion: the cut model stays in the library
 };
 
 void print(const nlohmann::json& j, bool as_json) {
@@ -186,6 +189,7 @@ nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
   o.library = a.library;
   o.per_test = a.per_test;
   o.query_dir = a.query_data;
+  for (const std::string& d : a.distractors) o.distractors.emplace_back(d);
   o.suggest.tuning.query_scale.models = a.query_scale;
   Tunables t;
   add_tunables(t, o.suggest);
@@ -196,6 +200,29 @@ nlohmann::json eval_suggestion(const EvalArgs& a, const ProgressFn& progress) {
       if (s.rfind("analyze.", 0) == 0)
         throw InputError("eval suggestion: --set " + s + " changes the analysis, which a stored --library fixes; leave out --library");
   nlohmann::json j = to_json(evaluate_suggestions(a.library_data, o, progress));
+  j["settings"] = settings;
+  return j;
+}
+
+// Label-free part completion (eval/completion_eval.h); --library as for suggestion, indexed
+// from the folder and the distractors.
+nlohmann::json eval_completion(const EvalArgs& a, const ProgressFn& progress) {
+  auto o = analyze_options<CompletionEvalOptions>(a);
+  o.library = a.library;
+  o.per_test = a.per_test;
+  o.keep_model = a.keep_model;
+  for (const std::string& d : a.distractors) o.distractors.emplace_back(d);
+  if (!a.query_data.empty()) throw InputError("eval completion: --query-data does not apply (use --distractors for more library models)");
+  Tunables t;
+  add_tunables(t, o.suggest);
+  add_tunables(t, o.analyze, "analyze.");
+  t.add("completion.seed", &o.seed, "order in which the folder's models give their tests");
+  t.add("completion.min_part_share", &o.min_part_share, "parts covering less of the model's area are not tested");
+  t.add("completion.max_shell_share", &o.max_shell_share, "shell groups covering more are not tested");
+  t.add("completion.max_parts_per_model", &o.max_parts_per_model, "parts tested per model (a seeded choice)");
+  t.add("completion.fill_distance", &o.fill_distance, "fill distance, share of the model's diagonal");
+  const nlohmann::json settings = apply_sets(t, a);
+  nlohmann::json j = to_json(evaluate_completion(a.library_data, o, progress));
   j["settings"] = settings;
   return j;
 }
@@ -263,10 +290,25 @@ void register_eval_commands(CLI::App& app, Action& action) {
                   "Use this library, indexed from the same folder (`inspire index`), instead of analyzing the folder again")
       ->check(CLI::ExistingFile);
   sug->add_flag("--per-test", sa->per_test, "Also list every test: its page of suggestions and why it missed");
+  sug->add_option("--distractors", sa->distractors,
+                  "Folders of unlabeled library models (never queried; distractor_share of the first 12)")
+      ->check(CLI::ExistingDirectory);
   sug->add_option("--query-scale", sa->query_scale,
                   "Estimate each query's scale from its matches on the first N models and match it at that scale "
                   "(0: off; default 5)")
       ->check(CLI::Range(0, 60));
+
+  auto pa = std::make_shared<EvalArgs>();
+  CLI::App* comp = add_eval(eval, action, "completion",
+                            "Label-free part completion: cut a part or shell group, place the suggestions, fill@4, fill@12",
+                            pa, eval_completion);
+  comp->add_option("--distractors", pa->distractors, "Folders of further library models (never cut; repeatable)")
+      ->check(CLI::ExistingDirectory);
+  comp->add_option("--library", pa->library,
+                   "Use this library, indexed from the folder and the distractors, instead of analyzing them")
+      ->check(CLI::ExistingFile);
+  comp->add_flag("--per-test", pa->per_test, "Also list every test: its placed suggestions and their coverage");
+  comp->add_flag("--keep-model", pa->keep_model, "Leave the cut model in the library (can it give its own part back?)");
 
   auto ca = std::make_shared<EvalArgs>();
   add_eval(eval, action, "correspondence",

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "eval/eval_library.h"
 #include "eval/labeled_model.h"
 #include "eval/model_id.h"
 #include "io/export_mesh.h"
@@ -33,6 +34,7 @@ struct Model {
   Mesh mesh;               // original coordinates (queries are cut from it)
   FaceLabels labels;
   std::vector<float> area;  // per face
+  bool distractor = false;  // an unlabeled library model (--distractors): no mesh, no labels
 };
 
 struct Test {
@@ -40,8 +42,10 @@ struct Test {
   int label;
 };
 
-// Majority ground-truth label (by area) of every segment of a library model.
+// Majority ground-truth label (by area) of every segment of a library model (none for a
+// distractor).
 std::vector<int> segment_majority(const Model& p, const SuggestionModel& sm) {
+  if (p.distractor) return {};
   std::vector<std::vector<double>> a(static_cast<std::size_t>(sm.num_segments), std::vector<double>(p.labels.names.size(), 0.0));
   for (int f = 0; f < p.mesh.num_faces() && f < static_cast<int>(sm.face_segment.size()); ++f) {
     const int seg = sm.face_segment[static_cast<std::size_t>(f)];
@@ -63,96 +67,43 @@ Model read_model(const fs::path& file) {
   return m;
 }
 
+// The library (eval/eval_library.h) with its models' labels: models[i] is library model i.
 struct BuiltLibrary {
-  std::vector<Model> models;                 // models[i] is library model i
-  std::unique_ptr<SuggestionLibrary> library;
-  double seconds_per_model = 0;              // analysis (0 for a stored library)
-  int samples = 0;                           // samples per model of the library (0: analysis default)
+  std::vector<Model> models;
+  EvalLibrary eval;
 };
 
-// Analyzes every labeled model of the folder (segmentation and local signatures included).
-BuiltLibrary analyze_folder(const std::vector<fs::path>& files, const SuggestionEvalOptions& o, const ProgressFn& progress,
-                            std::size_t total) {
-  AnalyzeOptions ao = o.analyze;
-  ao.library_stages = true;
-  ao.parallel = false;
-  std::vector<std::optional<Model>> models(files.size());
-  std::vector<std::optional<ShapeAnalysis>> analyses(files.size());
-  std::atomic<std::size_t> done{0};
-  tbb::parallel_for(std::size_t{0}, files.size(), [&](std::size_t i) {
-    try {
-      Model m = read_model(files[i]);
-      ShapeAnalysis a = analyze_mesh(m.mesh, ao);
-      a.mesh = Mesh();
-      analyses[i] = std::move(a);
-      models[i] = std::move(m);
-    } catch (const std::exception&) {
-    }
-    if (progress) progress(++done, total);
-  });
-  BuiltLibrary b;
-  std::vector<ModelRecord> records;
-  std::vector<Signature> d3, d2;
-  std::vector<SuggestionModel> sms;
-  double secs = 0;
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    if (!models[i] || !analyses[i]) continue;
-    ShapeAnalysis& a = *analyses[i];
-    ModelRecord rec;
-    rec.id = static_cast<std::int64_t>(records.size()) + 1;
-    rec.path = files[i].string();
-    rec.class_name = models[i]->cls;
-    rec.faces = models[i]->mesh.num_faces();
-    records.push_back(rec);
-    d3.push_back(a.d3);
-    d2.push_back(a.d2);
-    SuggestionModel sm;
-    sm.samples = std::move(a.samples);
-    sm.local = std::move(a.local);
-    sm.face_segment = a.segments.face_segment;
-    sm.sample_segment = a.segments.sample_segment;
-    if (!a.removal.d3.empty()) sm.removal = std::make_shared<const RemovalSignatures>(std::move(a.removal));
-    finish_segment_stats(sm);
-    sms.push_back(std::move(sm));
-    secs += a.seconds;
-    b.models.push_back(std::move(*models[i]));
-  }
-  b.seconds_per_model = b.models.empty() ? 0 : secs / static_cast<double>(b.models.size());
-  b.library = std::make_unique<SuggestionLibrary>(LibraryIndex::from_signatures(records, d3, d2), std::move(sms));
-  return b;
-}
-
-// The library as indexed in `o.library`; its models must be exactly the folder's labeled meshes.
-BuiltLibrary stored_library(const std::vector<fs::path>& files, const SuggestionEvalOptions& o, const ProgressFn& progress,
-                            std::size_t total) {
-  const LibraryStore store = LibraryStore::open(o.library, OpenMode::kReadOnly);
-  BuiltLibrary b;
-  b.library = std::make_unique<SuggestionLibrary>(SuggestionLibrary::load(store));
-  if (auto n = store.meta_get("samples")) b.samples = std::stoi(*n);
-  std::map<fs::path, std::size_t> by_path;
-  for (std::size_t i = 0; i < files.size(); ++i) by_path[fs::weakly_canonical(files[i])] = i;
-  const SuggestionLibrary& lib = *b.library;
-  std::vector<std::size_t> file_of(static_cast<std::size_t>(lib.size()));
-  std::set<std::size_t> covered;
-  for (int i = 0; i < lib.size(); ++i) {
-    const fs::path p = fs::weakly_canonical(lib.index().models()[static_cast<std::size_t>(i)].path);
-    const auto it = by_path.find(p);
-    if (it == by_path.end())
-      throw InputError(o.library.string() + ": model " + p.string() + " is not a labeled mesh of the evaluated folder");
-    file_of[static_cast<std::size_t>(i)] = it->second;
-    covered.insert(it->second);
-  }
-  if (covered.size() != files.size())
-    throw InputError(o.library.string() + ": " + std::to_string(files.size() - covered.size()) +
+// The labeled meshes of the folder and the distractors' meshes, analyzed or read from the
+// stored library o.library (which must hold every labeled mesh).
+BuiltLibrary build_library(const std::vector<fs::path>& labeled, const std::vector<fs::path>& distractors,
+                           const SuggestionEvalOptions& o, const ProgressFn& progress) {
+  std::vector<fs::path> files = labeled;
+  files.insert(files.end(), distractors.begin(), distractors.end());
+  EvalLibraryOptions lo;
+  lo.analyze = o.analyze;
+  lo.library = o.library;
+  BuiltLibrary b{{}, build_eval_library(files, lo, progress)};
+  int missing = 0;
+  for (std::size_t i = 0; i < labeled.size(); ++i) missing += b.eval.file_model[i] < 0;
+  if (!o.library.empty() && missing > 0)
+    throw InputError(o.library.string() + ": " + std::to_string(missing) +
                      " labeled meshes of the folder are not in the library (or lack segments and local signatures); "
                      "run `inspire index` on the folder first");
-  std::vector<std::optional<Model>> models(static_cast<std::size_t>(lib.size()));
-  std::atomic<std::size_t> done{0};
-  tbb::parallel_for(std::size_t{0}, models.size(), [&](std::size_t i) {
-    models[i] = read_model(files[file_of[i]]);
-    if (progress) progress(++done, total);
+  b.models.resize(static_cast<std::size_t>(b.eval.library->size()));
+  std::vector<std::size_t> labeled_files;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    const int m = b.eval.file_model[i];
+    if (m < 0) continue;
+    Model& model = b.models[static_cast<std::size_t>(m)];
+    model.path = files[i];
+    model.cls = files[i].parent_path().filename().string();
+    model.distractor = i >= labeled.size();
+    if (!model.distractor) labeled_files.push_back(i);
+  }
+  tbb::parallel_for(std::size_t{0}, labeled_files.size(), [&](std::size_t k) {
+    const std::size_t i = labeled_files[k];
+    b.models[static_cast<std::size_t>(b.eval.file_model[i])] = read_model(files[i]);
   });
-  for (auto& m : models) b.models.push_back(std::move(*m));
   return b;
 }
 
@@ -169,7 +120,7 @@ std::vector<Model> read_query_folder(const fs::path& dir) {
 // The hits and novelty of one half of the tests.
 struct HalfTally {
   double hit4 = 0, hit12 = 0, novel = 0;
-  long long shown = 0;
+  long long shown = 0;  // labeled suggestions among the first 12
   int count = 0;
   nlohmann::json to_json() const {
     return {{"count", count}, {"hit_at_4", count ? hit4 / count : 0.0}, {"hit_at_12", count ? hit12 / count : 0.0},
@@ -193,6 +144,7 @@ std::vector<Test> make_tests(const std::vector<Model>& models, const SuggestionE
   std::vector<Test> tests;
   for (int mi : by_path) {
     const Model& m = models[static_cast<std::size_t>(mi)];
+    if (m.distractor) continue;
     std::vector<double> share(m.labels.names.size(), 0.0);
     double total = 0;
     for (int f = 0; f < m.mesh.num_faces(); ++f) {
@@ -221,11 +173,13 @@ struct TestContext {
   AnalyzeOptions query_analysis;
 };
 
-// One suggestion judged: its majority label, purity, and whether it is right.
+// One suggestion judged: its majority label, purity, and whether it is right (a distractor's
+// is neither right nor wrong: no label).
 struct Judged {
   std::string label;
   double purity = 0;
   bool same_class = false, right = false;
+  bool distractor = false;
 };
 
 // The outcome of one test.
@@ -241,6 +195,7 @@ struct TestOutcome {
 
 Judged judge(const Suggestion& s, const Model& query, const std::string& cut_label, const TestContext& c) {
   const Model& p = c.lib_models[static_cast<std::size_t>(s.model_index)];
+  if (p.distractor) return Judged{"", 0, false, false, true};
   std::vector<double> a(p.labels.names.size(), 0.0);
   double total = 0;
   for (int f : s.faces) {
@@ -262,7 +217,8 @@ Judged judge(const Suggestion& s, const Model& query, const std::string& cut_lab
 void explain_miss(TestOutcome& t, const Model& query, const std::string& cut_label, const TestContext& c) {
   const SuggestTuning& tuning = c.options.suggest.tuning;
   for (const SuggestModelReport& mr : t.page.models) {
-    if ((mr.suggestions == 0 && !mr.unclear) || c.lib_models[static_cast<std::size_t>(mr.model_index)].cls != query.cls) continue;
+    const Model& lm = c.lib_models[static_cast<std::size_t>(mr.model_index)];
+    if ((mr.suggestions == 0 && !mr.unclear) || lm.distractor || lm.cls != query.cls) continue;
     ++t.same_class;
     const SuggestionModel& sm = c.library.model(mr.model_index);
     const Model& p = c.lib_models[static_cast<std::size_t>(mr.model_index)];
@@ -321,7 +277,7 @@ nlohmann::json test_record(const Model& m, const std::string& cut_label, const T
     page.push_back({{"id", sg.id}, {"model_rank", sg.model_rank}, {"novelty", sg.novelty}, {"score", sg.score},
                     {"share", sg.share}, {"similarity", sg.retrieval_similarity}, {"same_class", j.same_class},
                     {"label", j.label}, {"right", j.right}, {"on_query", t.remaining.count(j.label) > 0},
-                    {"purity", j.purity}});
+                    {"purity", j.purity}, {"distractor", j.distractor}});
   }
   nlohmann::json examined = nlohmann::json::array();
   for (const SuggestModelReport& mr : t.page.models) {
@@ -329,7 +285,8 @@ nlohmann::json test_record(const Model& m, const std::string& cut_label, const T
     const auto& maj = c.majority[static_cast<std::size_t>(mr.model_index)];
     nlohmann::json segs = nlohmann::json::array();
     for (const SegmentScore& sc : mr.segment_scores)
-      segs.push_back({{"segment", sc.segment}, {"label", p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
+      segs.push_back({{"segment", sc.segment},
+                      {"label", p.distractor ? std::string() : p.labels.names[static_cast<std::size_t>(maj[static_cast<std::size_t>(sc.segment)])]},
                       {"score", sc.score}, {"order", sc.order}, {"relative", sc.relative}, {"local_gain", sc.local_gain},
                       {"share", c.library.model(mr.model_index).segment_share[static_cast<std::size_t>(sc.segment)]}});
     examined.push_back({{"model_rank", mr.model_rank}, {"model_index", mr.model_index}, {"class", p.cls},
@@ -344,7 +301,7 @@ nlohmann::json test_record(const Model& m, const std::string& cut_label, const T
 // The figures of all tests and of each half (model id parity).
 struct Tally {
   double h4 = 0, h12 = 0, nov = 0, pur = 0, nsug = 0;
-  long long nov_n = 0, pur_n = 0;
+  long long nov_n = 0, pur_n = 0, first12 = 0, distractors = 0;
   std::array<HalfTally, 2> halves;
   std::vector<double> times;
   std::map<std::string, std::array<double, 3>> per_class;
@@ -353,6 +310,11 @@ struct Tally {
   void add(const Model& m, const TestOutcome& t) {
     HalfTally& half = halves[static_cast<std::size_t>(model_id_of(m.path) % 2)];
     for (std::size_t k = 0; k < t.judged.size() && k < 12; ++k) {
+      ++first12;
+      if (t.judged[k].distractor) {
+        ++distractors;
+        continue;
+      }
       const bool novel = !t.remaining.count(t.judged[k].label);
       nov += novel;
       half.novel += novel;
@@ -389,6 +351,7 @@ struct Tally {
     }
     res.novelty_at_12 = nov_n ? nov / static_cast<double>(nov_n) : 0;
     res.purity = pur_n ? pur / static_cast<double>(pur_n) : 0;
+    res.distractor_share = first12 ? static_cast<double>(distractors) / static_cast<double>(first12) : 0;
     res.halves = {{"rule", "model id parity (the last number in the file name)"},
                   {"even", halves[0].to_json()}, {"odd", halves[1].to_json()}};
     res.per_class = nlohmann::json::object();
@@ -405,28 +368,36 @@ SuggestionEvalResult evaluate_suggestions(const fs::path& dir, const SuggestionE
   for (const fs::path& f : collect_mesh_files({dir}))
     if (fs::exists(labels_path_for(f))) files.push_back(f);
   if (files.empty()) throw InputError(dir.string() + ": no meshes with <id>_labels.txt found");
+  std::vector<fs::path> distractors;
+  for (const fs::path& d : o.distractors) {
+    if (!fs::is_directory(d)) throw InputError(d.string() + ": not a folder");
+    for (const fs::path& f : collect_mesh_files({d}))
+      if (!std::binary_search(files.begin(), files.end(), f)) distractors.push_back(f);
+  }
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads));
 
   // 1. The library: every model analyzed with segmentation and local signatures (or read from
-  // an indexed library of the folder); the queries: its own models, or the query folder's.
-  const BuiltLibrary built = o.library.empty() ? analyze_folder(files, o, progress, files.size())
-                                               : stored_library(files, o, progress, files.size());
+  // an indexed library of the folder), distractors included; the queries: its own models, or
+  // the query folder's.
+  const BuiltLibrary built = build_library(files, distractors, o, progress);
+  const SuggestionLibrary& library = *built.eval.library;
   const std::vector<Model> query_folder = o.query_dir.empty() ? std::vector<Model>() : read_query_folder(o.query_dir);
   const std::vector<Model>& queries = o.query_dir.empty() ? built.models : query_folder;
   std::vector<std::vector<int>> majority;
-  for (int i = 0; i < built.library->size(); ++i)
-    majority.push_back(segment_majority(built.models[static_cast<std::size_t>(i)], built.library->model(i)));
-  TestContext context{*built.library, built.models, majority, o, o.analyze};
+  for (int i = 0; i < library.size(); ++i)
+    majority.push_back(segment_majority(built.models[static_cast<std::size_t>(i)], library.model(i)));
+  TestContext context{library, built.models, majority, o, o.analyze};
   context.query_analysis.library_stages = false;
   context.query_analysis.parallel = true;
-  if (built.samples > 0) context.query_analysis.sampling.count = built.samples;
+  if (built.eval.samples > 0) context.query_analysis.sampling.count = built.eval.samples;
 
   // 2. The tests, 3. each run and judged, 4. the figures.
   const std::vector<Test> tests = make_tests(queries, o);
   SuggestionEvalResult res;
   res.library_models = static_cast<int>(built.models.size());
-  res.index_s_per_model = built.seconds_per_model;
+  for (const Model& m : built.models) res.distractors += m.distractor;
+  res.index_s_per_model = built.eval.seconds_per_model;
   res.tests = nlohmann::json::array();
   Tally tally;
   for (std::size_t t = 0; t < tests.size(); ++t) {
@@ -447,6 +418,10 @@ nlohmann::json to_json(const SuggestionEvalResult& r) {
           {"count", r.count},               {"library_models", r.library_models},
           {"index_s_per_model", r.index_s_per_model}, {"per_class", r.per_class},
           {"misses", r.misses}, {"halves", r.halves}};
+  if (r.distractors > 0) {
+    j["distractor_share"] = r.distractor_share;
+    j["distractors"] = r.distractors;
+  }
   if (!r.tests.empty()) j["tests"] = r.tests;
   return j;
 }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <filesystem>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -30,17 +31,23 @@ struct SuggestionEvalOptions {
   // A separate folder of labeled query models (empty: leave-one-out over the library folder):
   // the tests cut its models' parts; the library is the whole library folder, none left out.
   std::filesystem::path query_dir;
+  // Folders of unlabeled library models (never queried, never right): hits and novelty are
+  // judged on the labeled suggestions, distractor_share counts the others. With `library`,
+  // the stored library must hold them too (`inspire index DIR DISTRACTORS...`).
+  std::vector<std::filesystem::path> distractors;
 };
 
 struct SuggestionEvalResult {
   double hit_at_4 = 0;        // share of tests with a right suggestion among the first 4
   double hit_at_12 = 0;       // ... among the first 12
-  double novelty_at_12 = 0;   // share of the first 12 suggestions whose label is not on the cut query
+  double novelty_at_12 = 0;   // share of the first 12 labeled suggestions whose label is not on the cut query
   double purity = 0;          // mean share of a suggestion's area covered by its majority label
   double seconds_per_query = 0;  // median wall time of one suggestion request
   double mean_suggestions = 0;   // suggestions per test
   int count = 0;              // tests run
-  int library_models = 0;
+  int library_models = 0;     // distractors included
+  int distractors = 0;        // library models from the distractor folders
+  double distractor_share = 0;  // share of the first 12 suggestions from distractors
   double index_s_per_model = 0;  // library analysis incl. segmentation and local signatures
   nlohmann::json per_class;   // {"Class": {"hit_at_4", "hit_at_12", "count"}}
   // Why tests missed, one count per missed test (hit@12): "retrieval" (no model of the query's

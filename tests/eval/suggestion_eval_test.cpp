@@ -116,3 +116,55 @@ TEST(SuggestionEval, StoredLibraryGivesTheSameFiguresAndMustMatchTheFolder) {
   EXPECT_THROW((void)evaluate_suggestions(dir / "data", o), InputError);
   fs::remove_all(dir);
 }
+
+// Distractors (--distractors): unlabeled models join the library, are never queried, never
+// right, and their share of the first 12 suggestions is reported.
+TEST(SuggestionEval, DistractorsJoinTheLibraryButAreNotJudged) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("inspire_sugeval_distractors_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  GenerateLibraryOptions g;
+  g.classes = {"Airplane", "Chair"};
+  g.models_per_class = 3;
+  generate_library(dir / "data", g);
+  g.classes = {"Lamp", "Spaceship"};
+  g.models_per_class = 2;
+  generate_library(dir / "other", g);
+  for (const auto& e : fs::recursive_directory_iterator(dir / "other"))
+    if (e.path().string().ends_with("_labels.txt")) fs::remove(e.path());
+  SuggestionEvalOptions o;
+  o.analyze.sampling.count = 1000;
+  o.max_queries = 6;
+  o.threads = 2;
+  const SuggestionEvalResult plain = evaluate_suggestions(dir / "data", o);
+  o.distractors = {dir / "other"};
+  o.per_test = true;
+  const SuggestionEvalResult mixed = evaluate_suggestions(dir / "data", o);
+  EXPECT_EQ(plain.library_models, 6);
+  EXPECT_EQ(plain.distractor_share, 0.0);
+  EXPECT_EQ(mixed.library_models, 10);
+  EXPECT_EQ(mixed.distractors, 4);
+  EXPECT_EQ(mixed.count, plain.count);
+  EXPECT_GE(mixed.distractor_share, 0.0);
+  EXPECT_LE(mixed.distractor_share, 1.0);
+  int from_distractors = 0, first12 = 0;
+  for (const auto& t : mixed.tests) {
+    EXPECT_EQ(t["class"].get<std::string>() == "Lamp" || t["class"].get<std::string>() == "Spaceship", false);
+    for (std::size_t k = 0; k < t["suggestions"].size() && k < 12; ++k) {
+      const auto& s = t["suggestions"][k];
+      ++first12;
+      if (s["distractor"].get<bool>()) {
+        ++from_distractors;
+        EXPECT_FALSE(s["right"].get<bool>());
+      }
+    }
+  }
+  EXPECT_NEAR(mixed.distractor_share, first12 ? static_cast<double>(from_distractors) / first12 : 0.0, 1e-9);
+  EXPECT_THROW((void)evaluate_suggestions(dir / "data", [&] {
+                 SuggestionEvalOptions bad = o;
+                 bad.distractors = {dir / "missing"};
+                 return bad;
+               }()),
+               InputError);
+  fs::remove_all(dir);
+}
