@@ -70,7 +70,7 @@ int run_demo(const DemoArgs& a) {
   LibraryStore store = LibraryStore::open(lib, OpenMode::kReadOnly);
   const LibraryIndex index = LibraryIndex::load(store);
   const ShapeAnalysis q = analyze_mesh(query);
-  const SearchResult sr = index.search(q.d3, q.d2, SearchOptions{});
+  const SearchResult sr = index.search(q.d3, q.d2, SearchOptions{}, q.panorama);
   std::printf("%-5s %-9s %-10s %-10s %s\n", "rank", "relevance", "similarity", "class", "path");
   for (std::size_t k = 0; k < sr.hits.size(); ++k) {
     const auto& h = sr.hits[k];

@@ -59,7 +59,8 @@ int run_index(const IndexArgs& a) {
       refused.push_back({{"path", e.path}, {"message", e.message}, {"earlier", e.earlier}});
     nlohmann::json j = {{"added", r.added},     {"updated", r.updated}, {"unchanged", r.unchanged},
                         {"failed", r.failed}, {"upgraded", r.upgraded}, {"repaired", r.repaired},
-                        {"refused_before", r.refused_before}, {"refused", refused}, {"seconds", r.seconds},
+                        {"refused_before", r.refused_before}, {"panoramas_added", r.panoramas_added},
+                        {"refused", refused}, {"seconds", r.seconds},
                         {"cpu_seconds_per_model", r.cpu_seconds_per_model}, {"bytes_reclaimed", r.bytes_reclaimed},
                         {"library", a.library}};
     if (o.shard.sharded())
@@ -73,6 +74,7 @@ int run_index(const IndexArgs& a) {
                 "%d refused before in %.1f s (%.3f s per model per core)\n",
                 files.size(), a.library.c_str(), r.added, r.updated, r.unchanged, r.upgraded, r.repaired, r.failed,
                 r.refused_before, r.seconds, r.cpu_seconds_per_model);
+    if (r.panoramas_added > 0) std::printf("panoramas added to %d models of an older library\n", r.panoramas_added);
     if (r.bytes_reclaimed > 0)
       std::printf("stored local signatures replaced by recipes: the file shrank by %.1f MB\n", static_cast<double>(r.bytes_reclaimed) / 1e6);
     if (o.shard.sharded())
@@ -116,7 +118,7 @@ int run_search(const SearchArgs& a) {
   so.lambda = a.lambda;
   so.use_d2 = a.d2;
   so.rerank = !a.no_rerank;
-  const SearchResult r = index.search(q.d3, q.d2, so);
+  const SearchResult r = index.search(q.d3, q.d2, so, q.panorama);
   if (a.json) {
     nlohmann::json hits = nlohmann::json::array();
     for (std::size_t k = 0; k < r.hits.size(); ++k) {

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "eval/model_id.h"
 #include "library/indexer.h"
 #include "library/library_index.h"
 
@@ -22,6 +23,8 @@ namespace {
 struct Analyzed {
   std::vector<ModelRecord> records;
   std::vector<Signature> d3, d2;
+  std::vector<Panorama> panorama;
+  std::vector<std::int64_t> model_id;  // eval/model_id.h, for the halves
   std::vector<double> seconds;
   int failed = 0;
 };
@@ -56,6 +59,8 @@ Analyzed analyze_folder(const fs::path& dir, const RetrievalEvalOptions& o, cons
     r.records.push_back(rec);
     r.d3.push_back(std::move(out[i]->d3));
     r.d2.push_back(std::move(out[i]->d2));
+    r.panorama.push_back(std::move(out[i]->panorama));
+    r.model_id.push_back(model_id_of(files[i]));
     r.seconds.push_back(out[i]->cpu_seconds);
   }
   return r;
@@ -86,8 +91,12 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
   res.index_s_per_model = secs.empty() ? 0 : std::accumulate(secs.begin(), secs.end(), 0.0) / static_cast<double>(secs.size());
 
   const auto tg = std::chrono::steady_clock::now();
-  const LibraryIndex index = LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2);
+  const LibraryIndex index = LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2, lib.panorama);
   res.graph_build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tg).count();
+  // D3 alone with its own graph: the library's ranking before the panorama.
+  const std::optional<LibraryIndex> d3_index =
+      o.rerank ? std::optional<LibraryIndex>(LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2)) : std::nullopt;
+  const bool has_panorama = index.global_index().panorama_bytes() > 0;
   res.reranked = o.rerank;
   std::map<std::string, int> class_size;
   for (const auto& r : lib.records) class_size[r.class_name]++;
@@ -101,7 +110,10 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
     picks = sub;
   }
 
-  RetrievalScores t3, t2, t3raw;
+  // The rankings scored for every query, in this order; the first is the one searched.
+  enum Ranking { kSearched, kFusedRaw, kD3, kD3Raw, kD2, kPanorama, kRankings };
+  RetrievalFigures* figures[kRankings] = {&res.searched, &res.fused_raw, &res.d3, &res.d3_raw, &res.d2, &res.panorama};
+  std::vector<RetrievalFigures> totals(kRankings);
   std::map<std::string, RetrievalScores> per_class;
   std::vector<double> pr3_sum, pr2_sum;
   int pr3_n = 0, pr2_n = 0, hits_kept = 0, misses_kept = 0;
@@ -115,12 +127,23 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
   for (std::size_t qi : picks) {
     const std::string& cls = queries.records[qi].class_name;
     const int relevant = class_size[cls] - (loo ? 1 : 0);
-    // 0: D3 as searched (re-ranked unless disabled), 1: D2, 2: raw D3 (only when re-ranked).
-    for (int which = 0; which < (o.rerank ? 3 : 2); ++which) {
+    const int exclude = loo ? static_cast<int>(qi) : -1;
+    const Signature& q3 = queries.d3[qi];
+    const Signature& q2 = queries.d2[qi];
+    const Panorama& qp = queries.panorama[qi];
+    for (int which = 0; which < kRankings; ++which) {
+      if (which == kPanorama && !has_panorama) continue;
       const auto t0 = std::chrono::steady_clock::now();
-      const std::vector<float> sim = index.ranking_scores(which == 1 ? queries.d2[qi] : queries.d3[qi], which == 1,
-                                                          which == 0 && o.rerank, loo ? static_cast<int>(qi) : -1);
-      if (which == 0) scan_ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      std::vector<float> sim;
+      switch (which) {
+        case kSearched: sim = index.ranking_scores(q3, q2, qp, false, o.rerank, exclude); break;
+        case kFusedRaw: sim = index.similarity(q3, qp); break;
+        case kD3: sim = d3_index ? d3_index->ranking_scores(q3, false, true, exclude) : index.scan(q3); break;
+        case kD3Raw: sim = index.scan(q3); break;
+        case kD2: sim = index.scan(q2, true); break;
+        case kPanorama: sim = index.global_index().scan_panorama(qp); break;
+      }
+      if (which == kSearched) scan_ms_total += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       std::vector<int> order;
       for (int i = 0; i < index.size(); ++i)
         if (!(loo && static_cast<std::size_t>(i) == qi)) order.push_back(i);
@@ -129,8 +152,10 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
       ranked.reserve(order.size());
       for (int i : order) ranked.push_back(index.models()[static_cast<std::size_t>(i)].class_name);
       const RetrievalScores s = score_ranking(ranked, cls, relevant);
-      if (which == 0) {
-        accumulate(t3, s);
+      RetrievalFigures& t = totals[static_cast<std::size_t>(which)];
+      accumulate(t.all, s);
+      accumulate(queries.model_id[qi] % 2 == 0 ? t.even : t.odd, s);
+      if (which == kSearched) {
         accumulate(per_class[cls], s);
         add_curve(pr3_sum, pr3_n, interpolated_precision(ranked, cls, relevant));
         const bool hit = !ranked.empty() && ranked[0] == cls;
@@ -144,21 +169,19 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
           }
           res.examples.push_back({{"query", queries.records[qi].path}, {"class", cls}, {"hit", hit}, {"top", top}});
         }
-      } else if (which == 1) {
-        accumulate(t2, s);
+      } else if (which == kD2) {
         add_curve(pr2_sum, pr2_n, interpolated_precision(ranked, cls, relevant));
-      } else {
-        accumulate(t3raw, s);
       }
     }
+  }
+  for (int k = 0; k < kRankings; ++k) {
+    const RetrievalFigures& t = totals[static_cast<std::size_t>(k)];
+    *figures[k] = {finish_mean(t.all), finish_mean(t.even), finish_mean(t.odd)};
   }
   for (double& v : pr3_sum) v /= std::max(1, pr3_n);
   for (double& v : pr2_sum) v /= std::max(1, pr2_n);
   res.pr_d3 = pr3_sum;
   res.pr_d2 = pr2_sum;
-  res.d3 = finish_mean(t3);
-  res.d2 = finish_mean(t2);
-  res.d3_raw = o.rerank ? finish_mean(t3raw) : res.d3;
   res.scan_ms = picks.empty() ? 0 : scan_ms_total / static_cast<double>(picks.size());
   res.per_class = nlohmann::json::object();
   for (const auto& [cls, s] : per_class) {
@@ -166,34 +189,78 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
     res.per_class[cls] = {{"nn", m.nn}, {"ft", m.ft}, {"st", m.st}, {"dcg", m.dcg}, {"count", m.count}};
   }
 
-  // One D3 compare, single core: many compares of stored pairs.
+  // Bytes per model: as stored (blob sizes) and as held by the scan indices.
+  const double n = std::max(1, index.size());
+  double d3_bytes = 0, d2_bytes = 0, panorama_bytes = 0;
+  for (int i = 0; i < index.size(); ++i) {
+    d3_bytes += static_cast<double>(index.d3(i).to_bytes().size());
+    d2_bytes += static_cast<double>(index.d2(i).to_bytes().size());
+    if (!index.panorama(i).empty()) panorama_bytes += static_cast<double>(index.panorama(i).to_bytes().size());
+  }
+  res.bytes_per_model = {{"d3", d3_bytes / n}, {"d2", d2_bytes / n}, {"panorama", panorama_bytes / n}};
+  const GlobalIndex& g = index.global_index();
+  res.memory_per_model = {{"d3", static_cast<double>(g.d3_bytes()) / n},
+                          {"d2", static_cast<double>(g.d2_bytes()) / n},
+                          {"panorama", static_cast<double>(g.panorama_bytes()) / n}};
+
+  // One compare of each kind, single core: many compares of stored pairs.
   if (index.size() >= 2) {
     const int reps = 20000;
     volatile float sink = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < reps; ++k) sink = sink + signature_similarity(index.d3(k % index.size()), index.d3((k * 7 + 1) % index.size()));
     res.compare_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / reps;
+    if (has_panorama) {
+      const auto t1 = std::chrono::steady_clock::now();
+      for (int k = 0; k < reps; ++k)
+        sink = sink + panorama_distance(index.panorama(k % index.size()), index.panorama((k * 7 + 1) % index.size()));
+      res.panorama_compare_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t1).count() / reps;
+    }
   }
   return res;
 }
 
+namespace {
+
+nlohmann::json scores_json(const RetrievalScores& s) { return {{"nn", s.nn}, {"ft", s.ft}, {"st", s.st}, {"dcg", s.dcg}}; }
+
+nlohmann::json figures_json(const RetrievalFigures& f) {
+  nlohmann::json j = scores_json(f.all);
+  j["even"] = scores_json(f.even);
+  j["odd"] = scores_json(f.odd);
+  return j;
+}
+
+}  // namespace
+
 nlohmann::json to_json(const RetrievalEvalResult& r) {
   std::vector<double> recall_levels;
   for (std::size_t k = 0; k < r.pr_d3.size(); ++k) recall_levels.push_back(static_cast<double>(k) / static_cast<double>(r.pr_d3.size() - 1));
-  nlohmann::json j = {{"nn", r.d3.nn},
-                      {"ft", r.d3.ft},
-                      {"st", r.d3.st},
-                      {"dcg", r.d3.dcg},
-                      {"d2", {{"nn", r.d2.nn}, {"ft", r.d2.ft}, {"st", r.d2.st}, {"dcg", r.d2.dcg}}},
-                      {"d3_raw", {{"nn", r.d3_raw.nn}, {"ft", r.d3_raw.ft}, {"st", r.d3_raw.st}, {"dcg", r.d3_raw.dcg}}},
+  nlohmann::json j = {{"nn", r.searched.all.nn},
+                      {"ft", r.searched.all.ft},
+                      {"st", r.searched.all.st},
+                      {"dcg", r.searched.all.dcg},
+                      {"halves", {{"rule", "model id parity (eval/model_id.h)"},
+                                  {"even", scores_json(r.searched.even)},
+                                  {"odd", scores_json(r.searched.odd)}}},
+                      {"d2", figures_json(r.d2)},
+                      {"d3_raw", figures_json(r.d3_raw)},
+                      {"descriptors", {{"d3", figures_json(r.d3)},
+                                       {"d3_raw", figures_json(r.d3_raw)},
+                                       {"d2", figures_json(r.d2)},
+                                       {"panorama", figures_json(r.panorama)},
+                                       {"fused_raw", figures_json(r.fused_raw)}}},
                       {"reranked", r.reranked},
                       {"graph_build_ms", r.graph_build_ms},
-                      {"count", r.d3.count},
+                      {"count", r.searched.all.count},
                       {"library_models", r.library_models},
                       {"failed", r.failed},
                       {"compare_us", r.compare_us},
+                      {"panorama_compare_us", r.panorama_compare_us},
                       {"scan_ms", r.scan_ms},
                       {"index_s_per_model", r.index_s_per_model},
+                      {"bytes_per_model", r.bytes_per_model},
+                      {"memory_per_model", r.memory_per_model},
                       {"per_class", r.per_class},
                       {"precision_recall", {{"recall", recall_levels}, {"d3", r.pr_d3}, {"d2", r.pr_d2}}},
                       {"examples", r.examples}};

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "geometry/normalize.h"
+#include "geometry/ray_scene.h"
 #include "io/load_mesh.h"
 
 namespace inspire {
@@ -31,7 +32,9 @@ ShapeAnalysis analyze_mesh(Mesh mesh, const AnalyzeOptions& options) {
   if (a.samples.size() < 2) throw InputError("the mesh has no surface area to sample (all faces degenerate)");
   ShapeDiameterOptions sdf = options.sdf;
   sdf.parallel = sdf.parallel && options.parallel;
-  compute_shape_diameter(a.mesh, a.samples, sdf);
+  const RayScene scene(a.mesh);
+  compute_shape_diameter(a.mesh, scene, a.samples, sdf);
+  a.panorama = compute_panorama(scene, a.samples, options.panorama, options.parallel);
   D3Options d3 = options.d3;
   d3.parallel = d3.parallel && options.parallel;
   a.d3 = d3_signature(a.samples, d3, options.quantize);

@@ -1,5 +1,6 @@
 // The per-shape pipeline shared by indexing (library models) and querying: load, normalize
-// to the unit cube, sample, shape diameter, global signatures (BRIEF.md steps 1-7).
+// to the unit cube, sample, shape diameter, global signatures (BRIEF.md steps 1-7) and the
+// panorama views (descriptors/panorama.h; one Embree scene serves the SDF and the views).
 #pragma once
 
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include "descriptors/histogram_pyramid.h"
 #include "descriptors/local_recipe.h"
 #include "descriptors/local_signature.h"
+#include "descriptors/panorama.h"
 #include "descriptors/shape_diameter.h"
 #include "library/removal_d3.h"
 #include "library/segment_labels.h"
@@ -27,6 +29,8 @@ struct AnalyzeOptions {
                                   // distances): three 16^3 channels, kMaxPairwise distances;
                                   // measured better: docs/experiments/library.md#d3-defaults
   D2Options d2;                   // D2 baseline (Osada et al. 2002)
+  PanoramaOptions panorama;       // panoramic views (Papadakis et al. 2010; not in the
+                                  // fingerprint: the blob records its own options)
   QuantizeOptions quantize;       // storage of the signatures
   bool parallel = true;           // TBB inside one shape (off when the caller runs shapes in parallel)
   bool library_stages = false;    // also segment (paper 3.1) and compute local signatures (3.2):
@@ -44,6 +48,7 @@ struct ShapeAnalysis {
   SampleSet samples;    // N samples with normals, faces and normalized SDF
   Signature d3;         // quantized D3 pyramid
   Signature d2;         // quantized D2 pyramid
+  Panorama panorama;    // panoramic view features
   LocalSignatures local;    // with library_stages: one local signature per sample
   LocalRecipe local_recipe; // with library_stages: what makes `local` again from `samples` (stored)
   SegmentLabels segments;   // with library_stages: segment of every face and sample

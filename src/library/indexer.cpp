@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "geometry/normalize.h"
+#include "geometry/ray_scene.h"
 #include "sampling/sample_blob.h"
 #include "io/load_mesh.h"
 #include "library/file_hash.h"
@@ -116,6 +117,44 @@ struct Upgrade {
   bool drop_local = false;  // delete its stored local signatures (the recipe replaces them)
   bool any() const { return stages || recipe || removal || drop_local; }
 };
+
+// Whether model `id`'s stored panorama is readable and made with `wanted`.
+bool panorama_current(const LibraryStore& store, std::int64_t id, const PanoramaOptions& wanted) {
+  const auto blob = store.get_blob(id, kBlobPanorama);
+  if (!blob) return false;
+  try {
+    return Panorama::from_bytes(*blob).options == wanted;
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+// Adds a panorama to every model of `files` in the library whose panorama is missing, damaged
+// or of other options: from its file (loaded, moved into its stored unit-cube transform) and
+// its stored samples, in parallel; the signatures and stages stored are kept. Returns how many
+// were added; a file that cannot be read is reported and its model left as it is.
+int add_missing_panoramas(LibraryStore& store, const std::vector<fs::path>& files, const PanoramaOptions& options,
+                          const std::function<void(const std::string& path, const std::string& message)>& report) {
+  std::vector<ModelRecord> todo;
+  for (const fs::path& f : files)
+    if (const auto rec = store.find_by_path(f.string()); rec && !panorama_current(store, rec->id, options)) todo.push_back(*rec);
+  std::atomic<int> added{0};
+  tbb::parallel_for(std::size_t{0}, todo.size(), [&](std::size_t i) {
+    const ModelRecord& rec = todo[i];
+    try {
+      const auto samples = store.get_blob(rec.id, kBlobSamples);
+      if (!samples) throw InputError("stored samples are missing; re-index with --force");
+      Mesh mesh = load_mesh(rec.path).mesh;
+      apply_transform(mesh, rec.transform);
+      const Panorama p = compute_panorama(RayScene(mesh), samples_from_bytes(*samples), options, false);
+      store.add_blobs(rec.id, {{kBlobPanorama, p.to_bytes()}});
+      ++added;
+    } catch (const InputError& e) {
+      report(rec.path, std::string("panorama not added: ") + e.what());
+    }
+  });
+  return added;
+}
 
 }  // namespace
 
@@ -288,6 +327,9 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (progress) progress(d, total);
   });
   result.cpu_seconds_per_model = analyzed > 0 ? cpu_total / static_cast<double>(analyzed) : 0;
+  result.panoramas_added = add_missing_panoramas(store, files, per_shape.panorama, [&](const std::string& path, const std::string& message) {
+    report(path, "", message);
+  });
   // A library whose stored local signatures gave way to recipes is mostly free pages.
   if (dropped_local > 0) result.bytes_reclaimed = store.reclaim_free_space();
   if (options.store_graph) {

@@ -35,6 +35,8 @@ struct IndexResult {
   int upgraded = 0;     // unchanged files that only needed new stages (e.g. segments, or the
                         // local signature recipe in place of stored local signatures)
   std::int64_t bytes_reclaimed = 0;  // the library file shrank by this much (free pages given back)
+  int panoramas_added = 0;  // models of an older library (or of other panorama options) whose
+                            // panorama was made from their file and stored samples alone
   int repaired = 0;     // unchanged files whose stored data was damaged, made again
   int failed = 0;       // files that could not be used now (see errors)
   int refused_before = 0;  // unchanged files that failed before, passed over (in errors, `earlier`)

@@ -15,37 +15,44 @@
 namespace inspire {
 
 LibraryIndex LibraryIndex::with_indices(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                        std::vector<Signature> d2) {
+                                        std::vector<Signature> d2, std::vector<Panorama> panoramas) {
+  if (!panoramas.empty() && panoramas.size() != records.size())
+    throw InputError(std::to_string(panoramas.size()) + " panoramas for a library of " + std::to_string(records.size()));
+  panoramas.resize(records.size());
   LibraryIndex li;
   li.records_ = std::move(records);
   li.d3_ = std::move(d3);
   li.d2_ = std::move(d2);
-  li.d3_index_ = std::make_shared<SignatureIndex>();
-  li.d2_index_ = std::make_shared<SignatureIndex>();
-  for (const auto& s : li.d3_) li.d3_index_->add(s);
-  for (const auto& s : li.d2_) li.d2_index_->add(s);
-  li.d3_index_->commit();
-  li.d2_index_->commit();
+  li.panorama_ = std::move(panoramas);
+  li.index_ = std::make_shared<GlobalIndex>();
+  for (std::size_t i = 0; i < li.d3_.size(); ++i) li.index_->add(li.d3_[i], li.d2_[i], li.panorama_[i]);
+  li.index_->commit();
   return li;
 }
 
 LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
                                            std::vector<Signature> d2, const RerankOptions& rerank) {
-  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2));
-  const SignatureIndex& d3_index = *li.d3_index_;
-  const std::vector<Signature>& d3_sigs = li.d3_;
-  li.d3_graph_ = std::make_shared<NeighbourhoodGraph>(NeighbourhoodGraph::build(
-      li.size(), [&](int i) { return d3_index.scan(d3_sigs[static_cast<std::size_t>(i)]); }, rerank));
+  return from_signatures(std::move(records), std::move(d3), std::move(d2), std::vector<Panorama>{}, rerank);
+}
+
+LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                           std::vector<Signature> d2, std::vector<Panorama> panoramas,
+                                           const RerankOptions& rerank) {
+  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2), std::move(panoramas));
+  const LibraryIndex& ref = li;
+  li.graph_ = std::make_shared<NeighbourhoodGraph>(NeighbourhoodGraph::build(
+      li.size(), [&](int i) { return ref.similarity(ref.d3(i), ref.panorama(i)); }, rerank));
   return li;
 }
 
 LibraryIndex LibraryIndex::from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                           std::vector<Signature> d2, NeighbourhoodGraph graph) {
+                                           std::vector<Signature> d2, NeighbourhoodGraph graph,
+                                           std::vector<Panorama> panoramas) {
   if (graph.size() != static_cast<int>(records.size()))
     throw InputError("neighbourhood graph of " + std::to_string(graph.size()) + " models for a library of " +
                      std::to_string(records.size()));
-  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2));
-  li.d3_graph_ = std::make_shared<NeighbourhoodGraph>(std::move(graph));
+  LibraryIndex li = with_indices(std::move(records), std::move(d3), std::move(d2), std::move(panoramas));
+  li.graph_ = std::make_shared<NeighbourhoodGraph>(std::move(graph));
   return li;
 }
 
@@ -55,11 +62,12 @@ LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<b
   std::optional<NeighbourhoodGraph> stored = read_stored_graph(store, lib, RerankOptions{}, &why);
   LibraryIndex li;
   if (stored) {
-    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2), std::move(*stored));
+    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2), std::move(*stored),
+                         std::move(lib.panorama));
     li.graph_stored_ = true;
   } else {
     const auto t0 = std::chrono::steady_clock::now();
-    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2));
+    li = from_signatures(std::move(lib.records), std::move(lib.d3), std::move(lib.d2), std::move(lib.panorama));
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char buf[64];
     std::snprintf(buf, sizeof buf, "%.2f", s);
@@ -72,25 +80,36 @@ LibraryIndex LibraryIndex::load(const LibraryStore& store, const std::function<b
 
 std::vector<float> LibraryIndex::scan(const Signature& query, bool use_d2) const {
   if (records_.empty()) return {};
-  return (use_d2 ? d2_index_ : d3_index_)->scan(query);
+  return use_d2 ? index_->scan_d2(query) : index_->scan_d3(query);
+}
+
+std::vector<float> LibraryIndex::similarity(const Signature& query_d3, const Panorama& query_panorama) const {
+  if (records_.empty()) return {};
+  return index_->scan(query_d3, Signature(), query_panorama);
+}
+
+std::vector<float> LibraryIndex::ranking_scores(const Signature& query_d3, const Signature& query_d2,
+                                                const Panorama& query_panorama, bool use_d2, bool rerank,
+                                                int exclude) const {
+  if (use_d2) return scan(query_d2, true);
+  const std::vector<float> sim = similarity(query_d3, query_panorama);
+  return rerank ? this->rerank(sim, exclude) : sim;
 }
 
 std::vector<float> LibraryIndex::ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude) const {
-  std::vector<float> sim = scan(query, use_d2);
-  if (use_d2 || !rerank) return sim;
-  return this->rerank(sim, exclude);
+  return ranking_scores(query, query, Panorama(), use_d2, rerank, exclude);
 }
 
-std::vector<float> LibraryIndex::rerank(const std::vector<float>& d3_scan, int exclude) const {
-  if (!d3_graph_ || d3_scan.empty()) return d3_scan;
-  return d3_graph_->rerank(d3_scan, exclude);
+std::vector<float> LibraryIndex::rerank(const std::vector<float>& sim, int exclude) const {
+  if (!graph_ || sim.empty()) return sim;
+  return graph_->rerank(sim, exclude);
 }
 
 SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& query_d2,
-                                  const SearchOptions& options) const {
+                                  const SearchOptions& options, const Panorama& query_panorama) const {
   SearchResult r;
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<float> sim = scan(options.use_d2 ? query_d2 : query_d3, options.use_d2);
+  const std::vector<float> sim = options.use_d2 ? scan(query_d2, true) : similarity(query_d3, query_panorama);
   r.scan_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::vector<int> order;
   int excluded = -1;
@@ -98,8 +117,8 @@ SearchResult LibraryIndex::search(const Signature& query_d3, const Signature& qu
     if (records_[static_cast<std::size_t>(i)].id != options.exclude_id) order.push_back(i);
     else excluded = i;
   }
-  const bool reranked = options.rerank && !options.use_d2 && d3_graph_ && !sim.empty();
-  const std::vector<float> score = reranked ? d3_graph_->rerank(sim, excluded) : sim;
+  const bool reranked = options.rerank && !options.use_d2 && graph_ && !sim.empty();
+  const std::vector<float> score = reranked ? graph_->rerank(sim, excluded) : sim;
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)]; });
   std::vector<int> rank(static_cast<std::size_t>(size()), 0);
   for (std::size_t k = 0; k < order.size(); ++k) rank[static_cast<std::size_t>(order[k])] = static_cast<int>(k) + 1;

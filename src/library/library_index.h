@@ -1,5 +1,7 @@
 // An opened library, ready for queries: model records and their global signatures loaded
-// once into contiguous scan indices (build once, query many).
+// once into contiguous scan indices (build once, query many). Models are ranked by the fused
+// similarity of search/global_index.h (D3 with the panorama when every model has one; D3
+// alone for an older library until `inspire index` adds the panoramas).
 #pragma once
 
 #include <filesystem>
@@ -9,8 +11,10 @@
 #include <vector>
 
 #include "descriptors/histogram_pyramid.h"
+#include "descriptors/panorama.h"
 #include "library/library_signatures.h"
 #include "library/store.h"
+#include "search/global_index.h"
 #include "search/mmr.h"
 #include "search/neighbourhood_rerank.h"
 
@@ -23,7 +27,7 @@ struct SearchOptions {
                                  // The paper leaves the pool open; with lambda 0.3 a pool of 100
                                  // let MMR promote models ranked ~90th on the demo library, while
                                  // 3 * top keeps every pick within the relevant head of the ranking.
-  bool use_d2 = false;           // rank by the D2 baseline instead of D3
+  bool use_d2 = false;           // rank by the D2 baseline instead of the fused similarity
   bool rerank = true;            // D3: order by shared kNN-graph neighbourhoods (search/
                                  // neighbourhood_rerank.h; LPSB NN / FT 0.918 / 0.620 ->
                                  // 0.928 / 0.680); false: raw D3 similarity (paper)
@@ -33,7 +37,7 @@ struct SearchOptions {
 struct SearchHit {
   int index = 0;             // position in LibraryIndex::models()
   std::int64_t model_id = 0; // library model id
-  float similarity = 0;      // D3 (or D2) similarity to the query, [0, 1]
+  float similarity = 0;      // fused (search/global_index.h; or D2) similarity to the query, [0, 1]
   int relevance_rank = 0;    // 1-based rank before diversification (after re-ranking)
 };
 
@@ -54,13 +58,18 @@ class LibraryIndex {
   // graph_note() says why.
   static LibraryIndex load(const LibraryStore& store, const std::function<bool(const ModelRecord&)>& keep = {});
   // Builds an index from signatures in memory (eval, tests); records may be synthetic. Builds
-  // the D3 neighbourhood graph for re-ranking (n scans of the library).
+  // the neighbourhood graph for re-ranking (n scans of the library). `panoramas`: none, or
+  // one per record (an empty one: that model has none).
   static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
                                       std::vector<Signature> d2, const RerankOptions& rerank = {});
+  static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
+                                      std::vector<Signature> d2, std::vector<Panorama> panoramas,
+                                      const RerankOptions& rerank = {});
   // The same with a graph made already over these signatures (its size must match; throws
   // InputError otherwise).
   static LibraryIndex from_signatures(std::vector<ModelRecord> records, std::vector<Signature> d3,
-                                      std::vector<Signature> d2, NeighbourhoodGraph graph);
+                                      std::vector<Signature> d2, NeighbourhoodGraph graph,
+                                      std::vector<Panorama> panoramas = {});
 
   const std::vector<ModelRecord>& models() const { return records_; }
   // Models left out at load because their signatures were damaged (`inspire index` remakes them).
@@ -73,30 +82,44 @@ class LibraryIndex {
   int size() const { return static_cast<int>(records_.size()); }
   const Signature& d3(int i) const { return d3_[static_cast<std::size_t>(i)]; }
   const Signature& d2(int i) const { return d2_[static_cast<std::size_t>(i)]; }
+  // Model i's panorama (empty when it has none).
+  const Panorama& panorama(int i) const { return panorama_[static_cast<std::size_t>(i)]; }
+  // The scan indices (per-descriptor scans, whether they fuse, bytes held).
+  const GlobalIndex& global_index() const { return *index_; }
 
-  // Similarity of the query to every model, in models() order.
+  // Raw D3 (or D2) similarity of the query to every model, in models() order.
   std::vector<float> scan(const Signature& query, bool use_d2 = false) const;
-  // The relevance scores search() ranks by: the D3 scan re-ranked by the neighbourhood graph
-  // (higher is better; not a similarity), leaving model index `exclude` (-1: none) out of the
-  // library. With use_d2 or rerank off, the plain scan.
+  // The fused similarity (search/global_index.h) of the query to every model: D3 alone when
+  // the library or the query has no panoramas.
+  std::vector<float> similarity(const Signature& query_d3, const Panorama& query_panorama) const;
+  // The relevance scores search() ranks by: the fused similarity re-ranked by the
+  // neighbourhood graph (higher is better; not a similarity), leaving model index `exclude`
+  // (-1: none) out of the library. With use_d2 the D2 scan; with rerank off, the plain
+  // similarity.
+  std::vector<float> ranking_scores(const Signature& query_d3, const Signature& query_d2, const Panorama& query_panorama,
+                                    bool use_d2, bool rerank, int exclude = -1) const;
+  // The same for a query of one signature (D3, or D2 with use_d2) and no panorama.
   std::vector<float> ranking_scores(const Signature& query, bool use_d2, bool rerank, int exclude = -1) const;
-  // The same re-ranking applied to a D3 scan already made (scan(query) of this index).
-  std::vector<float> rerank(const std::vector<float>& d3_scan, int exclude = -1) const;
+  // The same re-ranking applied to a similarity already made (similarity() of this index).
+  std::vector<float> rerank(const std::vector<float>& similarity, int exclude = -1) const;
   // Ranks the library by similarity to the query and diversifies the top candidates with
   // MMR (paper section 2).
-  SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options) const;
+  SearchResult search(const Signature& query_d3, const Signature& query_d2, const SearchOptions& options,
+                      const Panorama& query_panorama = {}) const;
 
  private:
   // Records, signatures and scan indices, without the graph.
-  static LibraryIndex with_indices(std::vector<ModelRecord> records, std::vector<Signature> d3, std::vector<Signature> d2);
+  static LibraryIndex with_indices(std::vector<ModelRecord> records, std::vector<Signature> d3, std::vector<Signature> d2,
+                                   std::vector<Panorama> panoramas);
 
   std::vector<ModelRecord> records_;
   std::vector<DamagedModel> damaged_;
   bool graph_stored_ = false;
   std::string graph_note_;
   std::vector<Signature> d3_, d2_;
-  std::shared_ptr<SignatureIndex> d3_index_, d2_index_;
-  std::shared_ptr<NeighbourhoodGraph> d3_graph_;
+  std::vector<Panorama> panorama_;
+  std::shared_ptr<GlobalIndex> index_;
+  std::shared_ptr<NeighbourhoodGraph> graph_;
 };
 
 }  // namespace inspire

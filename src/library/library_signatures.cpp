@@ -35,15 +35,16 @@ LibrarySignatures read_library_signatures(const LibraryStore& store,
   std::unordered_map<std::int64_t, std::size_t> pos;
   for (std::size_t i = 0; i < all.size(); ++i) pos[all[i].id] = i;
   std::vector<Signature> d3(all.size()), d2(all.size());
-  std::vector<std::uint64_t> sums(all.size(), 0);
+  std::vector<Panorama> panorama(all.size());
+  std::vector<std::uint64_t> sums(all.size(), 0), panorama_sums(all.size(), 0);
   std::vector<std::string> damage(all.size());  // per model: what failed its check, if anything
-  auto read = [&](const char* kind, std::vector<Signature>& out, bool checksum) {
+  auto read = [&]<class T>(const char* kind, std::vector<T>& out, std::vector<std::uint64_t>* checksums) {
     store.for_each_blob(kind, [&](std::int64_t id, const std::uint8_t* data, std::size_t size) {
       auto it = pos.find(id);
       if (it == pos.end()) return;
       try {
-        out[it->second] = Signature::from_bytes(data, size);
-        if (checksum) sums[it->second] = signature_checksum(data, size);
+        out[it->second] = T::from_bytes(data, size);
+        if (checksums) (*checksums)[it->second] = signature_checksum(data, size);
       } catch (const InputError& e) {
         if (damage[it->second].empty())
           damage[it->second] = store.path().string() + ": model " + all[it->second].path + ": damaged " + kind +
@@ -51,8 +52,9 @@ LibrarySignatures read_library_signatures(const LibraryStore& store,
       }
     });
   };
-  read(kBlobD3, d3, true);
-  read(kBlobD2, d2, false);
+  read(kBlobD3, d3, &sums);
+  read(kBlobD2, d2, nullptr);
+  read(kBlobPanorama, panorama, &panorama_sums);
   LibrarySignatures out;
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (!damage[i].empty()) {
@@ -64,7 +66,8 @@ LibrarySignatures read_library_signatures(const LibraryStore& store,
     out.records.push_back(std::move(all[i]));
     out.d3.push_back(std::move(d3[i]));
     out.d2.push_back(std::move(d2[i]));
-    out.d3_checksums.push_back(sums[i]);
+    out.panorama.push_back(std::move(panorama[i]));
+    out.d3_checksums.push_back(panorama_sums[i] == 0 ? sums[i] : sums[i] ^ std::rotl(panorama_sums[i] * 0x9E3779B97F4A7C15ull, 17));
   }
   return out;
 }

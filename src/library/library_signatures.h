@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "descriptors/histogram_pyramid.h"
+#include "descriptors/panorama.h"
 #include "library/store.h"
 
 namespace inspire {
@@ -23,14 +24,17 @@ struct DamagedModel {
 struct LibrarySignatures {
   std::vector<ModelRecord> records;         // models with readable d3 and d2 signatures
   std::vector<Signature> d3, d2;            // their signatures, one per record
-  std::vector<std::uint64_t> d3_checksums;  // signature_checksum of each stored d3 blob
+  std::vector<Panorama> panorama;           // their panoramas, one per record (empty: none stored)
+  std::vector<std::uint64_t> d3_checksums;  // signature_checksum of each stored d3 blob, mixed
+                                            // with that of its panorama blob when it has one
+                                            // (what the fused similarity is made of)
   std::vector<DamagedModel> damaged;        // models left out for a damaged signature
 };
 
-// Reads the d3 and d2 blobs of every model of `store` (and, when `keep` is given, for which
+// Reads the d3, d2 and panorama blobs of every model of `store` (and, when `keep` is given, for which
 // keep(record) is true; it is called only for models whose signatures are readable). A model
-// without both is left out (not analyzed yet); one whose blob fails its check is left out and
-// listed in `damaged`. Throws InputError when the library cannot be read.
+// without d3 and d2 is left out (not analyzed yet); one whose blob fails its check is left out
+// and listed in `damaged`. Throws InputError when the library cannot be read.
 LibrarySignatures read_library_signatures(const LibraryStore& store,
                                           const std::function<bool(const ModelRecord&)>& keep = {});
 

@@ -12,6 +12,7 @@ BlobMap model_blobs(const ShapeAnalysis& a) {
   if (!a.local_recipe.empty()) b[kBlobLocalRecipe] = a.local_recipe.to_bytes();
   if (!a.segments.face_segment.empty()) b[kBlobSegments] = segment_labels_to_bytes(a.segments);
   if (!a.removal.d3.empty()) b[kBlobRemoval] = a.removal.to_bytes();
+  if (!a.panorama.empty()) b[kBlobPanorama] = a.panorama.to_bytes();
   return b;
 }
 

@@ -16,6 +16,7 @@ inline constexpr const char* kBlobLocal = "local";      // LocalSignatures::to_b
                                                          // local_recipe; still read, replaced by `inspire index`)
 inline constexpr const char* kBlobSegments = "segments";  // segment_labels_to_bytes (faces, samples)
 inline constexpr const char* kBlobRemoval = "removal";    // RemovalSignatures::to_bytes (library/removal_d3.h)
+inline constexpr const char* kBlobPanorama = "panorama";  // Panorama::to_bytes (descriptors/panorama.h)
 
 // The blobs of one analyzed shape.
 BlobMap model_blobs(const ShapeAnalysis& analysis);

@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "core/error.h"
+#include "search/global_index.h"
 
 namespace inspire {
 
@@ -197,25 +198,35 @@ GraphUpdateResult update_stored_graph(LibraryStore& store, const GraphUpdateOpti
   if (previous && !options.rebuild && previous->graph.options() == options.rerank && same_models(*previous, lib))
     return finish(GraphUpdateResult::Action::kCurrent);
 
-  SignatureIndex index;
-  for (const Signature& s : lib.d3) index.add(s);
-  index.commit();
-  const NeighbourhoodGraph::RowFn row = [&](int i) { return index.scan(lib.d3[static_cast<std::size_t>(i)]); };
+  // Rows of the fused similarity LibraryIndex ranks by (search/global_index.h).
+  auto make_index = [&](int first, int stride) {
+    GlobalIndex index;
+    for (int j = first; j < n; j += stride) {
+      const auto k = static_cast<std::size_t>(j);
+      index.add(lib.d3[k], lib.d2[k], lib.panorama[k]);
+    }
+    index.commit();
+    return index;
+  };
+  auto row_of = [&](const GlobalIndex& index, int i) {
+    const auto k = static_cast<std::size_t>(i);
+    return index.scan(lib.d3[k], Signature(), lib.panorama[k]);
+  };
+  const GlobalIndex index = make_index(0, 1);
+  const NeighbourhoodGraph::RowFn row = [&](int i) { return row_of(index, i); };
 
   // The median's sampled pairs of a row all lie in one residue class of positions modulo the
   // stride, so one small index per class answers a strided row with n / stride similarities.
-  std::vector<SignatureIndex> classes;
+  std::vector<GlobalIndex> classes;
   std::once_flag classes_made;
   int class_stride = 1;
   const NeighbourhoodGraph::StridedRowFn strided = [&](int i, int first, int stride) {
     std::call_once(classes_made, [&] {
       class_stride = stride;
-      classes.resize(static_cast<std::size_t>(stride));
-      for (int j = 0; j < n; ++j) classes[static_cast<std::size_t>(j % stride)].add(lib.d3[static_cast<std::size_t>(j)]);
-      for (SignatureIndex& c : classes) c.commit();
+      for (int c = 0; c < stride; ++c) classes.push_back(make_index(c, stride));
     });
     if (stride != class_stride) throw std::logic_error("update_stored_graph: the median's stride changed within one update");
-    const std::vector<float> all = classes[static_cast<std::size_t>(first % stride)].scan(lib.d3[static_cast<std::size_t>(i)]);
+    const std::vector<float> all = row_of(classes[static_cast<std::size_t>(first % stride)], i);
     return std::vector<float>(all.begin() + first / stride, all.end());
   };
 

@@ -1,5 +1,6 @@
-// The library's re-ranking neighbourhood graph (search/neighbourhood_rerank.h), made at index
-// time and stored in the library (library_blobs kind "neighbourhood_graph"), so that opening a
+// The library's re-ranking neighbourhood graph (search/neighbourhood_rerank.h) over the fused
+// similarity LibraryIndex ranks by (search/global_index.h), made at index time and stored in
+// the library (library_blobs kind "neighbourhood_graph"), so that opening a
 // library reads it instead of computing n similarity rows.
 //
 // The stored graph names the models it was built over (their ids, in id order) and a checksum
@@ -7,7 +8,9 @@
 // the models and signatures it loaded, with the same options: then it is bit for bit the graph
 // NeighbourhoodGraph::build would make. Anything else (an older library, a library changed by
 // a run that was killed before its graph was written, damaged models left out, a filter) is
-// told apart, and the reader builds the graph as before.
+// told apart, and the reader builds the graph as before. The checksums are those of
+// LibrarySignatures::d3_checksums (the panorama's mixed in), so adding panoramas to a library
+// makes its graph again.
 //
 // Blob format (little-endian): magic "INGR", u32 version (1), u32 model count n, u32 kept,
 // options (u8 enabled, i32 neighbours, f32 weight_scale, f32 raw_weight), f32 median distance;

@@ -144,3 +144,33 @@ TEST_F(IndexerTest, AVersionOneLibraryIsReadAndUpgraded) {
   EXPECT_EQ(r.unchanged, 3);
   EXPECT_EQ(LibraryStore::open(library(), OpenMode::kReadOnly).failures().size(), 1u);
 }
+
+// A library of models without panoramas (made before them, or with other panorama options)
+// gets them from the files and the stored samples; nothing else is made again.
+TEST_F(IndexerTest, AnOlderLibraryGetsItsPanoramasWithoutReanalysis) {
+  ASSERT_EQ(index().added, 3);
+  std::vector<std::vector<std::uint8_t>> made, d3_before;
+  {
+    LibraryStore s = LibraryStore::open(library(), OpenMode::kReadWrite);
+    for (const ModelRecord& m : s.models()) {
+      made.push_back(*s.get_blob(m.id, kBlobPanorama));
+      d3_before.push_back(*s.get_blob(m.id, kBlobD3));
+    }
+    EXPECT_EQ(s.remove_blob_kind(kBlobPanorama), 3);
+    EXPECT_FALSE(LibraryIndex::load(s).global_index().fuses());
+  }
+  IndexResult r = index();
+  EXPECT_EQ(r.panoramas_added, 3);
+  EXPECT_EQ(r.added + r.updated + r.repaired, 0);
+  LibraryStore s = LibraryStore::open(library(), OpenMode::kReadOnly);
+  const std::vector<ModelRecord> models = s.models();
+  ASSERT_EQ(models.size(), 3u);
+  for (std::size_t i = 0; i < models.size(); ++i) {
+    EXPECT_EQ(*s.get_blob(models[i].id, kBlobPanorama), made[i]) << "the same panorama as a fresh analysis";
+    EXPECT_EQ(*s.get_blob(models[i].id, kBlobD3), d3_before[i]);
+  }
+  const LibraryIndex index = LibraryIndex::load(s);
+  EXPECT_TRUE(index.global_index().fuses());
+  EXPECT_TRUE(index.graph_stored()) << index.graph_note();
+  EXPECT_EQ(index_library({dir_ / "data"}, library(), options_).panoramas_added, 0);
+}
