@@ -243,8 +243,9 @@ std::size_t SuggestionLibrary::local_bytes() const {
 
 int SuggestionLibrary::warm_up(const std::function<bool(int, int, std::size_t)>& keep_going) const {
   for (int i = 0; i < size(); ++i) {
+    if (lazy_ && !lazy_->room()) return i;  // the cache is full: more would only drop others
     try {
-      if (!lazy_ || lazy_->room()) local(i);
+      local(i);
       segment_shapes(i);
     } catch (const std::exception&) {
       // Defensive: local() and segment_shapes() pass damaged data over themselves.

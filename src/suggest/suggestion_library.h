@@ -102,10 +102,11 @@ class SuggestionLibrary {
   // use and kept (3000 samples in 8 segments: about 8 ms of one core and 57 KB serialized,
   // signature_bench BM_SegmentShapes). Safe from several threads at once.
   const std::vector<Signature>& segment_shapes(int i) const;
-  // Makes every model's segment shapes now, and its local signatures while the cache has room
-  // (what a query would otherwise wait for on its first use of the model), model by model in
-  // index order, calling keep_going(models done, models, local_bytes()) after each; stops early
-  // when it returns false. Returns the models done. Safe beside queries, and from several
+  // Makes the models' local signatures and segment shapes now (what a query would otherwise
+  // wait for on its first use of the model), model by model in index order while the cache has
+  // room (so a large library's warm memory stays within its budget), calling keep_going(models
+  // done, models, local_bytes()) after each; stops early when it returns false. Returns the
+  // models done. Safe beside queries, and from several
   // threads at once. A model whose data is damaged is passed over here (a query that uses it
   // gets the error).
   int warm_up(const std::function<bool(int done, int total, std::size_t bytes)>& keep_going = {}) const;
