@@ -116,6 +116,8 @@ Server::Server(ServerOptions options) : impl_(std::make_unique<Impl>()) {
     LibraryStore store = LibraryStore::open(p, OpenMode::kReadOnly);
     l->sugg = std::make_unique<SuggestionLibrary>(SuggestionLibrary::load(store));
     for (const DamagedModel& d : l->sugg->damaged()) std::fprintf(stderr, "serve: warning: %s\n", printable(d.message).c_str());
+    if (const std::string& note = l->sugg->index().graph_note(); !note.empty())
+      std::fprintf(stderr, "serve: note: %s\n", printable(note).c_str());  // the stored graph is missing or stale
     if (l->sugg->size() == 0)
       throw InputError(p.string() + ": no model has segments and local signatures yet; run `inspire index` on it again");
     if (auto n = store.meta_get("samples")) l->analyze.sampling.count = std::stoi(*n);
