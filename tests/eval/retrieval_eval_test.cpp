@@ -26,11 +26,13 @@ TEST(RetrievalEval, SmallRealDataAboveFloorAndAheadOfD2) {
   EXPECT_EQ(r.searched.all.count, 95);
   EXPECT_EQ(r.searched.even.count + r.searched.odd.count, 95);
   EXPECT_EQ(r.panorama.all.count, 95);
-  // Pinned near the figures at b9c28d7 (D3 alone: nn 0.863, ft 0.682; docs/experiments/eval.md).
+  // D3 alone pinned near the figures at b9c28d7 (nn 0.863, ft 0.682; docs/experiments/eval.md);
+  // the fused ranking near its figures at issue 29 (nn 0.832, ft 0.716: 3 first hits fewer than
+  // D3 on these 95, while the whole LPSB gains, docs/experiments/descriptors.md#panorama-and-fusion).
   EXPECT_GE(r.d3.all.nn, 0.84);
   EXPECT_GE(r.d3.all.ft, 0.66);
-  EXPECT_GE(r.searched.all.nn, 0.84);
-  EXPECT_GE(r.searched.all.ft, 0.66);
+  EXPECT_GE(r.searched.all.nn, 0.81);
+  EXPECT_GE(r.searched.all.ft, 0.69);
   EXPECT_GT(r.d3.all.nn, r.d2.all.nn);
   EXPECT_GT(r.d3.all.ft, r.d2.all.ft);
   EXPECT_GT(r.compare_us, 0);
@@ -56,7 +58,8 @@ TEST(RetrievalEval, SeparateQueryFolderAndBadFolders) {
 }
 
 // The broad collection's floor (issue 29): 10 of its 69 classes, the first 6 models of each by
-// name, leave-one-out. The library's ranking must stay ahead of D3 alone there.
+// name, leave-one-out. The library's ranking must stay ahead of D3 alone there. Pinned near the
+// figures at issue 29 (nn 0.933, ft 0.713; D3 alone 0.717 / 0.517), about 3 queries of margin.
 TEST(RetrievalEval, BroadSubsetAboveFloorAndAheadOfD3) {
   namespace fs = std::filesystem;
   const fs::path shapes = fs::path(INSPIRE_BINARY_DIR) / "data" / "shapes";
@@ -79,8 +82,8 @@ TEST(RetrievalEval, BroadSubsetAboveFloorAndAheadOfD3) {
   std::printf("retrieval on the broad subset: %s\n", to_json(r).dump().c_str());
   EXPECT_EQ(r.library_models, 60);
   EXPECT_EQ(r.failed, 0);
-  EXPECT_GE(r.searched.all.nn, 0.0);
-  EXPECT_GE(r.searched.all.ft, 0.0);
+  EXPECT_GE(r.searched.all.nn, 0.88);
+  EXPECT_GE(r.searched.all.ft, 0.67);
   EXPECT_GT(r.searched.all.ft, r.d3.all.ft);
   EXPECT_GT(r.panorama.all.ft, r.d2.all.ft);
 }
