@@ -27,6 +27,7 @@ struct SuggestArgs {
   std::string mesh, library, out;
   std::vector<std::string> more_like, fewer_like;
   int models = 12;
+  float lambda = SuggestOptions{}.lambda;  // MMR diversity of the retrieval walk
   bool json = false;
   bool no_sheet = false;
 };
@@ -45,6 +46,7 @@ int run_suggest(const SuggestArgs& a) {
   const Mesh query_mesh = load_mesh(a.mesh).mesh;
   SuggestOptions so;
   so.models = a.models;
+  so.lambda = a.lambda;
   so.more_like = a.more_like;
   so.fewer_like = a.fewer_like;
   const SuggestQuery q = prepare_query(analyze_mesh(query_mesh, ao), so);
@@ -159,6 +161,10 @@ void register_suggest_commands(CLI::App& app, Action& action) {
   s->add_option("--more-like", sa->more_like, "Suggestion id: prefer suggestions like it (repeatable)");
   s->add_option("--fewer-like", sa->fewer_like, "Suggestion id: suppress suggestions like it (repeatable)");
   s->add_option("--models", sa->models, "Library models that must give suggestions (paper: 12)")->check(CLI::Range(1, 1000));
+  s->add_option("--lambda", sa->lambda,
+                 "Diversity of the models suggestions come from: 1 = by relevance only, lower = more varied "
+                 "(MMR among models close to the best; default " + std::to_string(SuggestOptions{}.lambda).substr(0, 3) + ")")
+      ->check(CLI::Range(0.0, 1.0));
   s->add_flag("--no-contact-sheet", sa->no_sheet, "Skip the contact sheet PNG");
   s->add_flag("--json", sa->json, "Print the manifest as JSON");
   s->footer(

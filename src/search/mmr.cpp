@@ -19,8 +19,11 @@ std::vector<int> mmr_diversify(const std::vector<int>& candidates, const std::ve
   for (size_t step = 0; step < want; ++step) {
     size_t best = n;
     float best_score = -std::numeric_limits<float>::infinity();
+    float top = -std::numeric_limits<float>::infinity();
+    for (size_t k = 0; k < n; ++k)
+      if (!used[k]) top = std::max(top, relevance[k]);
     for (size_t k = 0; k < n; ++k) {
-      if (used[k]) continue;
+      if (used[k] || relevance[k] < top - options.margin) continue;
       // D1 is the most relevant; later picks trade relevance against redundancy.
       const float score = step == 0 ? relevance[k] : lambda * relevance[k] - (1 - lambda) * max_sim[k];
       if (best == n || score > best_score) {

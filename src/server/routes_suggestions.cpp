@@ -6,10 +6,12 @@
 #include <chrono>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "core/error.h"
+#include "suggest/page_merge.h"
 
 // After Eigen: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
 #include <httplib.h>
@@ -89,10 +91,12 @@ void ServerState::discard_suggestion(const httplib::Request& req, httplib::Respo
 
 namespace {
 
-// A page request's ?libraries=a,b (default: all, each once) and ?models=N (1 to 60).
+// A page request's ?libraries=a,b (default: all, each once), ?models=N (1 to 60) and
+// ?lambda=L (0 to 1: the diversity of the models the cards come from, SuggestOptions::lambda).
 struct PageRequest {
   std::vector<const Lib*> libraries;
   int models = 12;
+  std::optional<float> lambda;  // none: the session's
 };
 
 PageRequest page_request(const ServerState& st, const httplib::Request& req) {
@@ -116,6 +120,13 @@ PageRequest page_request(const ServerState& st, const httplib::Request& req) {
     if (v.empty() || *end || n < 1 || n > 60) throw HttpError(400, "?models= must be a whole number from 1 to 60");
     p.models = static_cast<int>(n);
   }
+  if (req.has_param("lambda")) {
+    const std::string v = req.get_param_value("lambda");
+    char* end = nullptr;
+    const float l = std::strtof(v.c_str(), &end);
+    if (v.empty() || *end || !(l >= 0 && l <= 1)) throw HttpError(400, "?lambda= must be a number from 0 to 1");
+    p.lambda = l;
+  }
   return p;
 }
 
@@ -126,6 +137,8 @@ using EventWriter = std::function<void(const std::string& event, const json& dat
 struct LibraryPage {
   int suggestions = 0;
   int models_giving = 0;  // models that gave at least one suggestion (the discard route's "giving")
+  std::vector<std::string> ids;   // its page in order
+  std::vector<float> relevance;   // ... each card's model similarity to the query
 };
 
 // One library's part of a page: status events, a "model" event per model as it is done (its
@@ -151,7 +164,11 @@ LibraryPage stream_library(ServerState& st, Session& s, const Lib& l, const Sugg
   for (const auto& m : r.models) page.models_giving += m.suggestions > 0;
   page.suggestions = static_cast<int>(r.suggestions.size());
   json ranked = json::array();
-  for (const auto& sg : r.suggestions) ranked.push_back(sg.id);
+  for (const auto& sg : r.suggestions) {
+    ranked.push_back(sg.id);
+    page.ids.push_back(sg.id);
+    page.relevance.push_back(sg.retrieval_similarity);
+  }
   write("library-done", {{"library", l.name}, {"count", r.suggestions.size()}, {"ranked", ranked},
                          {"models_examined", r.models.size()}, {"seconds", r.seconds}, {"reason", r.reason}});
   return page;
@@ -170,6 +187,7 @@ void ServerState::suggestions(const httplib::Request& req, httplib::Response& re
   {
     std::lock_guard lock(s->mutex);
     if (!s->query) throw HttpError(409, "no query yet: drop a mesh file or pick a library model first");
+    if (page.lambda) s->lambda = *page.lambda;
     for (const Lib* l : page.libraries) opts.push_back(suggest_options(*s, *l, page.models));
     batch = ++s->batch;
     s->last_used = std::chrono::steady_clock::now();
@@ -189,11 +207,19 @@ void ServerState::suggestions(const httplib::Request& req, httplib::Response& re
       int total = 0;
       std::set<std::string> shown;
       std::map<std::string, int> giving;
+      std::vector<LibraryPage> pages;
       for (std::size_t k = 0; k < page.libraries.size(); ++k) {
-        const LibraryPage lp = stream_library(*this, *s, *page.libraries[k], opts[k], shown, write);
-        giving[page.libraries[k]->name] = lp.models_giving;
-        total += lp.suggestions;
+        pages.push_back(stream_library(*this, *s, *page.libraries[k], opts[k], shown, write));
+        giving[page.libraries[k]->name] = pages.back().models_giving;
+        total += pages.back().suggestions;
       }
+      // The libraries' pages ranked together: interleaved by relevance, each in its own order.
+      std::vector<std::vector<float>> relevance;
+      for (const LibraryPage& lp : pages) relevance.push_back(lp.relevance);
+      json merged = json::array();
+      for (const MergedCard& c : merge_pages(relevance))
+        merged.push_back({{"library", page.libraries[static_cast<std::size_t>(c.library)]->name},
+                          {"id", pages[static_cast<std::size_t>(c.library)].ids[static_cast<std::size_t>(c.position)]}});
       {
         std::lock_guard lock(s->mutex);
         if (s->batch == batch) {
@@ -201,7 +227,7 @@ void ServerState::suggestions(const httplib::Request& req, httplib::Response& re
           for (const auto& [n, g] : giving) s->giving[n] = g;
         }
       }
-      write("done", {{"batch", batch}, {"count", total},
+      write("done", {{"batch", batch}, {"count", total}, {"merged", merged},
                      {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}});
     } catch (const StreamClosed&) {
       return false;

@@ -181,6 +181,7 @@ std::shared_ptr<const SuggestQuery> ServerState::prepared(Session& s, const Lib&
 SuggestOptions ServerState::suggest_options(const Session& s, const Lib& lib, int models) const {
   SuggestOptions so;
   so.models = models;
+  so.lambda = s.lambda;
   if (auto it = s.more_like.find(lib.name); it != s.more_like.end()) so.more_like = it->second;
   if (auto it = s.fewer_like.find(lib.name); it != s.fewer_like.end()) so.fewer_like = it->second;
   if (s.exclude_library == lib.name) so.exclude_model = s.exclude_model;

@@ -57,6 +57,7 @@ struct Session {
   std::map<std::string, std::vector<std::string>> more_like, fewer_like;  // per library name
   std::set<std::string> discarded, shown;  // "<library>|<id>"
   std::map<std::string, int> giving;       // library -> models that gave suggestions last batch
+  float lambda = SuggestOptions{}.lambda;  // diversity of the pages (?lambda= of the last page request)
   int batch = 0;
   std::chrono::steady_clock::time_point last_used = std::chrono::steady_clock::now();
 

@@ -87,6 +87,7 @@ RetrievalWalk retrieve_walk(const SuggestQuery& query, const SuggestionLibrary& 
   for (int i : head) relevance.push_back(sim[at(i)]);
   MmrOptions mmr;
   mmr.lambda = o.lambda;
+  mmr.margin = t.mmr_margin;
   mmr.count = static_cast<int>(head.size());
   r.walk = mmr_diversify(head, relevance, [&](int a, int b) { return signature_similarity(index.d3(a), index.d3(b)); }, mmr);
   r.walk.insert(r.walk.end(), order.begin() + static_cast<std::ptrdiff_t>(pool), order.end());

@@ -50,6 +50,7 @@ void add_tunables(Tunables& t, CorrespondenceIndexOptions& o, const std::string&
 void add_tunables(Tunables& t, SuggestTuning& s) {
   t.add("max_models_scanned", &s.max_models_scanned, "give up after this many retrieved models");
   t.add("pool", &s.pool, "retrieved models MMR may reorder (0: max_models_scanned)");
+  t.add("mmr_margin", &s.mmr_margin, "MMR picks only among models this close in similarity to the best left");
   t.add("partial_weight", &s.partial_weight, "partial retrieval weight of a model's largest removal gain (0: off)");
   t.add("relative_threshold", &s.relative_threshold, "candidate below this share of the model's best segment mean");
   t.add("model_threshold", &s.model_threshold, "a model gives suggestions only if its most novel candidate is below this");

@@ -18,6 +18,7 @@ namespace inspire {
 struct SuggestTuning {
   int max_models_scanned = 60;        // give up after this many retrieved models
   int pool = 36;                      // retrieved models MMR may reorder (0: max_models_scanned); the rest by similarity
+  float mmr_margin = 1e9f;            // MMR picks only among models this close in similarity to the best left (search/mmr.h)
   float partial_weight = 1.45f;       // partial retrieval: a model gains this times its largest removal gain (0: off)
   float relative_threshold = 0.9f;    // a segment is a candidate below this share of its model's best segment mean
   float model_threshold = 0.6f;       // a model gives suggestions only when its most novel candidate is below this

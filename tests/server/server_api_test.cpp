@@ -4,7 +4,10 @@
 // error while the server keeps serving.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <map>
+#include <set>
 #include <thread>
 
 #include "io/load_mesh.h"
@@ -163,6 +166,8 @@ TEST(ServerApi, BadRequestsGetJsonErrors) {
   expect_json_error(c.Get((s + "/suggestions?models=0").c_str()), 400, "models=0");
   expect_json_error(c.Get((s + "/suggestions?models=x").c_str()), 400, "models=x");
   expect_json_error(c.Get((s + "/suggestions?libraries=nope").c_str()), 404, "unknown library in stream");
+  expect_json_error(c.Get((s + "/suggestions?lambda=1.5").c_str()), 400, "lambda=1.5");
+  expect_json_error(c.Get((s + "/suggestions?lambda=x").c_str()), 400, "lambda=x");
   const std::string p = s + "/parts";
   expect_json_error(c.Post(p.c_str(), R"({"library":"testlib"})", "application/json"), 400, "missing suggestion");
   expect_json_error(c.Post(p.c_str(), R"({"library":"testlib","suggestion":"abc"})", "application/json"), 404,
@@ -584,4 +589,49 @@ TEST(ServerApi, RefusedUploadsAre422AndLeaveNoFileBehind) {
   EXPECT_EQ(folders, 1);
   EXPECT_TRUE(json::parse(c.Get(s.c_str())->body)["query"].is_null()) << "a refused file must not change the session";
   expect_alive(t);
+}
+
+// Two libraries on one page: the "done" event ranks their cards together, interleaved by
+// relevance (each card's model similarity to the query), each library's own order kept, every
+// card once; ?lambda= sets the diversity of the pages (1: by relevance only).
+TEST(ServerApi, MergedPagesInterleaveLibrariesByRelevance) {
+  const fs::path copy = fs::temp_directory_path() / ("inspire-second-" + std::to_string(::getpid()) + ".inspire");
+  fs::copy_file(server_test_library(), copy, fs::copy_options::overwrite_existing);
+  ServerOptions o;
+  o.libraries = {server_test_library(), copy};
+  TestServer t(o);
+  const std::string sid = t.new_session();
+  upload_query(t, sid);
+  const auto ev = stream(t, sid, "?lambda=1");
+  ASSERT_FALSE(ev.empty());
+  ASSERT_EQ(ev.back().first, "done") << ev.back().second.dump();
+  std::map<std::string, std::vector<std::string>> ranked;  // library -> its page
+  for (const auto& [e, d] : ev)
+    if (e == "library-done")
+      for (const auto& id : d["ranked"]) ranked[d["library"].get<std::string>()].push_back(id.get<std::string>());
+  ASSERT_EQ(ranked.size(), 2u);
+  std::map<std::string, float> relevance;  // "<library>|<id>" -> its model's similarity
+  for (const json& sg : suggestions_of(ev)) relevance[sg["key"].get<std::string>()] = sg["retrieval_similarity"].get<float>();
+  const json& merged = ev.back().second["merged"];
+  std::size_t cards = 0;
+  for (const auto& [lib, page] : ranked) cards += page.size();
+  ASSERT_EQ(merged.size(), cards);
+  std::map<std::string, std::size_t> next;
+  const std::string first = merged[0]["library"].get<std::string>();
+  std::size_t other_first = merged.size();  // where the other library's first card is
+  for (std::size_t k = 0; k < merged.size(); ++k) {
+    const std::string lib = merged[k]["library"].get<std::string>(), id = merged[k]["id"].get<std::string>();
+    ASSERT_LT(next[lib], ranked[lib].size());
+    EXPECT_EQ(id, ranked[lib][next[lib]]) << "each library's order is kept";
+    // The card taken is at least as relevant as every other library's next card.
+    for (const auto& [other, page] : ranked)
+      if (other != lib && next[other] < page.size())
+        EXPECT_GE(relevance[lib + "|" + id], relevance[other + "|" + page[next[other]]]);
+    ++next[lib];
+    if (lib != first) other_first = std::min(other_first, k);
+  }
+  // The two libraries are the same models: the second one's best card is as relevant as the
+  // first one's, so it comes before the first library's page is through, not after all of it.
+  EXPECT_LT(other_first, ranked[first].size());
+  fs::remove(copy);
 }

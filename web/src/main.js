@@ -213,7 +213,7 @@ function makeCard(s, before = null) {
       <button class="btn fewer" title="Fewer like this">Fewer</button>
       <button class="btn discard" title="Discard: replace with a suggestion from the next lower-ranked model">✕</button>
     </div>`;
-  el.querySelector('.what').textContent = `${s.class} · ${s.model_name}`;
+  el.querySelector('.what').textContent = `${s.library} · ${s.class} · ${s.model_name}`;
   el.querySelector('.rank').textContent = `model ${s.model_rank} · ${(s.share * 100).toFixed(0)}%`;
   el.querySelector('.rank').title = `model ${s.model_rank}: its source model's place among the library models retrieved ` +
     `for your shape; ${(s.share * 100).toFixed(0)}%: this part's share of that model's surface`;
@@ -256,7 +256,8 @@ function newBatch() {
   b.running = true; b.seen = 0; b.count = 0; b.finished = 0;
   b.libs = libs.length;
   setProgress('Analyzing the query…', 0.02);
-  const es = new EventSource(`api/sessions/${app.sid}/suggestions?libraries=${libs.map(encodeURIComponent).join(',')}`);
+  const lambda = (1 - Number($('#variety').value)).toFixed(2);
+  const es = new EventSource(`api/sessions/${app.sid}/suggestions?libraries=${libs.map(encodeURIComponent).join(',')}&lambda=${lambda}`);
   app.stream = es;
   let gotDone = false;
   es.addEventListener('start', (e) => { const d = JSON.parse(e.data); b.modelsPerPage = d.models; });
@@ -285,6 +286,11 @@ function newBatch() {
     es.close();
     b.running = false;
     b.done++;
+    // One merged list of several libraries: ranked together, interleaved by relevance.
+    if (app.mode === 'merged' && app.selectedLibs.size > 1 && d.merged) {
+      for (const m of d.merged) { const c = app.cards.get(`${m.library}|${m.id}`); if (c) $('#cards').appendChild(c.el); }
+      numberCards();
+    }
     setProgress(`${d.count} suggestions in ${d.seconds.toFixed(1)} s — batch ${d.batch}`, 1);
   });
   es.addEventListener('error', (e) => {
@@ -421,6 +427,7 @@ function renderLibrary() {
 $('#lib-filter').oninput = renderLibrary;
 $('#lib-select').onchange = (e) => showLibrary(e.target.value);
 $('#library-mode').onchange = (e) => { app.mode = e.target.value; if (app.state && app.state.query) newBatch(); };
+$('#variety').onchange = () => { if (app.state && app.state.query) newBatch(); };
 
 // ---------------------------------------------------------------- watched folder
 async function initWatch() {
