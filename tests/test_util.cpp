@@ -79,31 +79,37 @@ Mesh merge(const Mesh& a, const Mesh& b) {
   return m;
 }
 
-std::optional<std::filesystem::path> lpsb_dir() {
+std::optional<std::filesystem::path> shared_data_dir(const std::string& set, const std::string& archive) {
   static std::mutex mu;
   std::lock_guard<std::mutex> lock(mu);
   namespace fs = std::filesystem;
-  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && *e && fs::is_directory(e)) return fs::path(e);
   const fs::path out = fs::path(INSPIRE_BINARY_DIR) / "data";
-  const fs::path dir = out / "lpsb";
-  if (fs::exists(dir / "Airplane")) return dir;
-  const fs::path tar = fs::path(INSPIRE_SOURCE_DIR) / ".." / "shared" / "data" / "lpsb-dev.tar.zst";
+  const fs::path dir = out / set;
+  auto unpacked = [](const fs::path& d) { return fs::is_directory(d) && !fs::is_empty(d); };
+  if (unpacked(dir)) return dir;
+  const fs::path tar = fs::path(INSPIRE_SOURCE_DIR) / ".." / "shared" / "data" / archive;
   if (!fs::exists(tar)) return std::nullopt;
   // Test processes run in parallel: unpack into a private folder, then rename it into place in
-  // one step, so no process ever sees a half-unpacked library.
-  const fs::path staging = out / ("unpack_" + std::to_string(::getpid()));
+  // one step, so no process ever sees a half-unpacked set.
+  const fs::path staging = out / ("unpack_" + set + "_" + std::to_string(::getpid()));
   fs::remove_all(staging);
   fs::create_directories(staging);
   const std::string cmd = "tar --zstd -xf '" + tar.string() + "' -C '" + staging.string() + "'";
-  if (std::system(cmd.c_str()) != 0 || !fs::exists(staging / "lpsb" / "Airplane")) {
+  if (std::system(cmd.c_str()) != 0 || !unpacked(staging / set)) {
     fs::remove_all(staging);
     return std::nullopt;
   }
   std::error_code ec;
-  fs::rename(staging / "lpsb", dir, ec);  // fails harmlessly when another process won the race
+  fs::rename(staging / set, dir, ec);  // fails harmlessly when another process won the race
   fs::remove_all(staging);
-  if (!fs::exists(dir / "Airplane")) return std::nullopt;
+  if (!unpacked(dir)) return std::nullopt;
   return dir;
+}
+
+std::optional<std::filesystem::path> lpsb_dir() {
+  namespace fs = std::filesystem;
+  if (const char* e = std::getenv("INSPIRE_LPSB_DIR"); e && *e && fs::is_directory(e)) return fs::path(e);
+  return shared_data_dir("lpsb", "lpsb-dev.tar.zst");
 }
 
 std::vector<std::filesystem::path> class_folders(const std::filesystem::path& library) {

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/mesh.h"
@@ -20,6 +21,10 @@ Mesh merge(const Mesh& a, const Mesh& b);
 // names a folder, else build/data/lpsb, unpacking ../shared/data/lpsb-dev.tar.zst into the
 // build tree when needed; nullopt when neither is there. Thread-safe.
 std::optional<std::filesystem::path> lpsb_dir();
+// A shared data set unpacked in the build tree: build/data/<set> ("lpsb", "shapes", "assets"),
+// unpacking ../shared/data/<archive> ("assets-cc0.tar.zst", ...) when needed; nullopt when
+// neither is there. Thread-safe.
+std::optional<std::filesystem::path> shared_data_dir(const std::string& set, const std::string& archive);
 // The class folders of a library folder (one sub-folder of models per class), sorted by name.
 std::vector<std::filesystem::path> class_folders(const std::filesystem::path& library);
 // The .off models of a class folder, sorted by file name (none when it does not exist).

@@ -101,6 +101,14 @@ void add_segmentation(Tunables& t, SegmentationOptions& o, const std::string& p)
   t.add(p + "transfer.min_region_area", &o.transfer.min_region_area, "regions smaller than this merge");
   t.add(p + "symmetric_face_vote", &o.symmetric_face_vote, "faces also vote through their mirror image");
   t.add(p + "min_segment_fraction", &o.min_segment_fraction, "segments smaller than this share merge");
+  ShellPartsOptions& sh = o.shells;
+  t.add(p + "shells.enabled", &sh.enabled, "segment along the model's separate shells");
+  t.add(p + "shells.min_shell_share", &sh.min_shell_share, "smaller shells join the nearest larger one");
+  t.add(p + "shells.min_coverage", &sh.min_coverage, "share of the area the larger shells must cover");
+  t.add(p + "shells.max_parts", &sh.max_parts, "more larger shells than this: SDF segments only");
+  t.add(p + "shells.organic_share", &sh.organic_share, "a shell this large keeps its SDF segments");
+  t.add(p + "shells.min_sdf_share", &sh.min_sdf_share, "smaller SDF segments of such a shell join its largest");
+  t.add(p + "shells.node_slack", &sh.node_slack, "a shell of its own node may be this much farther");
 }
 
 void add_local(Tunables& t, LocalSignatureOptions& o, const std::string& p) {

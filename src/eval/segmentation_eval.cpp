@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <ctime>
 #include <fstream>
@@ -25,6 +26,7 @@
 #include "sampling/sample_surface.h"
 #include "segmentation/face_graph.h"
 #include "segmentation/segment_mesh.h"
+#include "segmentation/shell_parts.h"
 
 namespace inspire {
 namespace fs = std::filesystem;
@@ -57,6 +59,15 @@ void put_part_overlap(nlohmann::json& j, double iou, double recall, double merge
   j["part_recall_labels"] = recall;
   j["part_merged_labels"] = merged;
   j["part_split_labels"] = split;
+}
+
+// The shells split between segments and the agreement with the scene-graph nodes.
+void shell_figures(const Mesh& mesh, const SegmentationResult& seg, SegmentationModelScore& s) {
+  const FaceGraph g = build_face_graph(mesh);
+  s.shell_parts = seg.shell_parts;
+  if (g.num_pieces >= 2) s.split_shells = static_cast<int>(std::lround(split_shell_share(g, seg.face_segment, 0.01, &s.shells) * s.shells));
+  if (static_cast<int>(mesh.face_node.size()) == mesh.num_faces() && count_segments(mesh.face_node) >= 2)
+    s.rand_index_error_nodes = rand_index_error(seg.face_segment, mesh.face_node);
 }
 
 }  // namespace
@@ -104,7 +115,10 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
   std::vector<fs::path> files;
   for (const fs::path& f : collect_mesh_files({dir}))
     if (fs::is_directory(seg_dir_for(f)) || fs::exists(labels_path_for(f))) files.push_back(f);
-  if (files.empty()) throw InputError(dir.string() + ": no meshes with <id>_seg/ or <id>_labels.txt found");
+  // A folder without references (the broad set, game assets): every mesh, for the shell and
+  // node figures alone.
+  if (files.empty()) files = collect_mesh_files({dir});
+  if (files.empty()) throw InputError(dir.string() + ": no meshes found");
   if (o.max_queries > 0 && static_cast<std::size_t>(o.max_queries) < files.size()) {
     std::vector<fs::path> sub;
     const double step = static_cast<double>(files.size()) / o.max_queries;
@@ -146,6 +160,7 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
       s.segments = seg.num_segments;
       s.human_segmentations = static_cast<int>(humans.size());
       s.rand_index_error = humans.empty() ? -1.0 : rand_index_error_mean(seg.face_segment, humans);
+      shell_figures(mesh, seg, s);
       for (const auto& h : humans) s.human_segments += count_segments(h);
       if (!humans.empty()) s.human_segments /= static_cast<double>(humans.size());
       if (labels) {
@@ -175,7 +190,8 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
   };
   std::map<std::string, Acc> per_class;
   Acc all;
-  double human_segs = 0, secs = 0, wall = 0, asecs = 0;
+  double human_segs = 0, secs = 0, wall = 0, asecs = 0, ri_nodes = 0;
+  int shells = 0, split_shells = 0, n_nodes = 0;
   for (std::size_t i = 0; i < files.size(); ++i) {
     if (!scores[i]) {
       ++r.failed;
@@ -203,6 +219,14 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
       }
     }
     human_segs += s.human_segments;
+    shells += s.shells;
+    split_shells += s.split_shells;
+    r.multi_shell_models += s.shells >= 2;
+    r.shell_part_models += s.shell_parts;
+    if (s.rand_index_error_nodes >= 0) {
+      ri_nodes += s.rand_index_error_nodes;
+      ++n_nodes;
+    }
     secs += s.seconds;
     wall += s.wall_seconds;
     asecs += s.analysis_seconds;
@@ -217,6 +241,9 @@ SegmentationEvalResult evaluate_segmentation(const fs::path& dir, const Segmenta
     r.wall_seconds_per_model = wall / all.n;
     r.analysis_seconds_per_model = asecs / all.n;
   }
+  r.split_shell_share = shells ? static_cast<double>(split_shells) / shells : 0.0;
+  r.rand_index_error_nodes = n_nodes ? ri_nodes / n_nodes : -1.0;
+  r.multi_node_models = n_nodes;
   r.rand_index_error = all.n_ri ? all.ri / all.n_ri : 0.0;
   r.rand_index_error_labels = all.n_ril ? all.ril / all.n_ril : 0.0;
   r.part_iou_labels = all.n_part ? all.piou / all.n_part : 0.0;
@@ -245,6 +272,11 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                       {"max_seconds", r.max_seconds},
                       {"wall_seconds_per_model", r.wall_seconds_per_model},
                       {"analysis_seconds_per_model", r.analysis_seconds_per_model},
+                      {"split_shell_share", r.split_shell_share},
+                      {"multi_shell_models", r.multi_shell_models},
+                      {"shell_part_models", r.shell_part_models},
+                      {"rand_index_error_nodes", r.rand_index_error_nodes},
+                      {"multi_node_models", r.multi_node_models},
                       {"count", r.count},
                       {"failed", r.failed},
                       {"per_class", r.per_class}};
@@ -260,6 +292,10 @@ nlohmann::json to_json(const SegmentationEvalResult& r, bool per_model) {
                    {"human_segments", s.human_segments},
                    {"rand_index_error", s.rand_index_error},
                    {"rand_index_error_labels", s.rand_index_error_labels},
+                   {"shells", s.shells},
+                   {"split_shells", s.split_shells},
+                   {"shell_parts", s.shell_parts},
+                   {"rand_index_error_nodes", s.rand_index_error_nodes},
                    {"seconds", s.seconds}});
       put_part_overlap(m.back(), s.part_iou_labels, s.part_recall_labels, s.part_merged_labels, s.part_split_labels);
     }

@@ -37,6 +37,10 @@ struct SegmentationModelScore {
   double part_recall_labels = -1;  // ... share of label pieces matched by one segment at IoU >= 0.5
   double part_merged_labels = -1;  // ... share missed inside a larger segment (too few segments)
   double part_split_labels = -1;   // ... share missed split over segments (too many)
+  int shells = 0;                  // shells of >= 1% of the area (with two shells or more; else 0)
+  int split_shells = 0;            // ... whose largest segment holds < 90% of the shell
+  bool shell_parts = false;        // the segments follow the shells (segmentation/shell_parts.h)
+  double rand_index_error_nodes = -1;  // 1 - RI against the scene-graph nodes (-1: fewer than 2 nodes)
   double seconds = 0;              // segment_mesh alone: CPU seconds of the one thread it ran on
   double wall_seconds = 0;         // the same in wall time (inflated when the machine is busy)
   double analysis_seconds = 0;     // loading, normalization, sampling and SDF, one core (wall)
@@ -55,6 +59,11 @@ struct SegmentationEvalResult {
   double max_seconds = 0;              // the slowest model's segment_mesh (thread CPU time)
   double wall_seconds_per_model = 0;   // segment_mesh alone, wall time, mean
   double analysis_seconds_per_model = 0;  // loading, sampling + SDF before it, one core (wall), mean
+  double split_shell_share = 0;        // over the shells of >= 1% of multi-shell models: share split between segments
+  int multi_shell_models = 0;          // models with two shells or more
+  int shell_part_models = 0;           // models segmented along their shells
+  double rand_index_error_nodes = -1;  // mean 1 - RI against the nodes, over models with >= 2 nodes (-1: none)
+  int multi_node_models = 0;
   int count = 0;                       // models measured
   int failed = 0;                      // models that could not be read or segmented
   nlohmann::json per_class;            // {"Class": {"rand_index_error", "rand_index_error_labels", "part_iou_labels",
@@ -63,7 +72,8 @@ struct SegmentationEvalResult {
   std::vector<std::string> errors;     // "path: message" of each failed model
 };
 
-// Every mesh under `library_dir` with a <id>_seg folder or <id>_labels.txt beside it is
+// Every mesh under `library_dir` with a <id>_seg folder or <id>_labels.txt beside it (every mesh
+// when none has, for the shell and node figures alone) is
 // loaded, normalized, sampled, given SDF and segmented exactly as indexing does it
 // (AnalyzeOptions), and compared with its references. Throws InputError for a missing folder or
 // one without such meshes. A model whose files disagree (a .seg of another face count) counts

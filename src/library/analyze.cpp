@@ -91,4 +91,13 @@ std::string analysis_fingerprint(const AnalyzeOptions& o) {
   return s.str();
 }
 
+std::string segmentation_fingerprint(const SegmentationOptions& o) {
+  const ShellPartsOptions& sh = o.shells;
+  if (!sh.enabled) return "v1";
+  std::ostringstream s;
+  s << "v2 shells=" << sh.min_shell_share << "/" << sh.min_coverage << "/" << sh.max_parts << "/" << sh.organic_share << "/"
+    << sh.min_sdf_share << "/" << sh.node_slack;
+  return s.str();
+}
+
 }  // namespace inspire

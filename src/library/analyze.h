@@ -74,4 +74,9 @@ ShapeAnalysis analyze_file(const std::filesystem::path& path, const AnalyzeOptio
 // in the library's meta table so a library built with other settings is re-indexed.
 std::string analysis_fingerprint(const AnalyzeOptions& options);
 
+// The same for the segmentation alone ("v1": the SDF segmentation without shell parts, what
+// libraries made before segmentation/shell_parts.h hold); a library whose segmentation differs
+// gets its library stages made again from its stored samples, its signatures kept.
+std::string segmentation_fingerprint(const SegmentationOptions& options);
+
 }  // namespace inspire

@@ -175,6 +175,10 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
   const bool settings_changed = store.meta_get("analysis").value_or(fingerprint) != fingerprint;
   store.meta_set("analysis", fingerprint);
   store.meta_set("samples", std::to_string(options.analyze.sampling.count));
+  // Segments of another segmentation (a library made before shell parts: "v1") are made again
+  // with the other library stages from the stored samples; recorded once the run is through.
+  const std::string segmentation = segmentation_fingerprint(options.analyze.segmentation);
+  const bool segmentation_changed = store.meta_get("segmentation").value_or("v1") != segmentation;
 
   struct Job {
     fs::path path;
@@ -226,7 +230,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
       Upgrade u;
       if (options.analyze.library_stages) {
         const bool recipe = segments && recipe_intact(store, rec->id);
-        u.stages = !segments || (!recipe && !local_intact(store, rec->id));
+        u.stages = !segments || segmentation_changed || (!recipe && !local_intact(store, rec->id));
         u.recipe = !u.stages && !recipe;
         u.removal = !u.stages && !(has(kBlobRemoval) && removal_current(store, rec->id, options.analyze.removal, *segments));
         u.drop_local = has(kBlobLocal);
@@ -327,6 +331,7 @@ IndexResult index_library(const std::vector<fs::path>& inputs, const fs::path& l
     if (progress) progress(d, total);
   });
   result.cpu_seconds_per_model = analyzed > 0 ? cpu_total / static_cast<double>(analyzed) : 0;
+  if (options.analyze.library_stages) store.meta_set("segmentation", segmentation);
   result.panoramas_added = add_missing_panoramas(store, files, per_shape.panorama, [&](const std::string& path, const std::string& message) {
     report(path, "", message);
   });

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "segmentation/shell_parts.h"
 
 namespace inspire {
 
@@ -63,6 +64,7 @@ SegmentationResult segment_mesh(const Mesh& mesh_in, const SampleSet& samples_in
   };
   Mesh mesh;
   mesh.F = mesh_in.F;
+  mesh.face_node = mesh_in.face_node;
   mesh.V.resize(mesh_in.V.rows(), 3);
   for (Eigen::Index i = 0; i < mesh_in.V.rows(); ++i) mesh.V.row(i) = to_unit(mesh_in.V.row(i));
   SampleSet s;
@@ -149,6 +151,16 @@ SegmentationResult segment_mesh(const Mesh& mesh_in, const SampleSet& samples_in
                                                           use_vote_mirror ? &vote_mirror : nullptr);
   res.face_segment = tr.face_label;
   res.num_segments = compact_labels(res.face_segment);
+  // The artist's shells are parts; the SDF segments stay inside a large organic shell only.
+  ShellPartsOptions shell_options = options.shells;
+  shell_options.enabled = shell_options.enabled && n > 1;  // no samples: one segment, as documented
+  const ShellPartsResult shells = shell_parts(mesh, fg, res.face_segment, shell_options);
+  res.shells = shells.shells;
+  res.shell_parts = shells.applied;
+  if (shells.applied) {
+    res.face_segment = shells.face_segment;
+    res.num_segments = compact_labels(res.face_segment);
+  }
   res.timings.transfer = since(t);
 
   // Outputs in the caller's units.

@@ -1,6 +1,7 @@
 // Segmentation of a library model into components (Chaudhuri & Koltun 2010, section 3.1):
 // sample graph in (x, y, z, c * SDF) -> SDF-level graph cut -> convexity merge -> reflective
-// symmetry -> labels carried to faces and regularized.
+// symmetry -> labels carried to faces and regularized; a model made of separate shells is then
+// segmented along them (segmentation/shell_parts.h, issue 30).
 #pragma once
 
 #include <vector>
@@ -11,6 +12,7 @@
 #include "segmentation/face_transfer.h"
 #include "segmentation/sample_graph.h"
 #include "segmentation/sdf_graph_cut.h"
+#include "segmentation/shell_parts.h"
 #include "segmentation/symmetry.h"
 
 namespace inspire {
@@ -39,6 +41,7 @@ struct SegmentationOptions {
   // Clusters holding less than this share of the samples join their best-linked neighbour
   // before labels go to faces (tiny segments cost Rand index and help no suggestion).
   float min_segment_fraction = 0.005f;
+  ShellPartsOptions shells;      // segments along the model's separate shells (shell_parts.h)
 };
 
 struct SegmentStats {
@@ -63,6 +66,8 @@ struct SegmentationResult {
   int clusters_after_cut = 0;       // diagnostics: clusters out of the graph cut
   int clusters_after_merge = 0;     //   and after the convexity merge
   int graph_edges = 0;
+  int shells = 0;                   // connected shells of the mesh
+  bool shell_parts = false;         // the segments follow the shells (segmentation/shell_parts.h)
   SegmentationTimings timings;
 };
 

@@ -145,6 +145,32 @@ TEST_F(IndexerTest, AVersionOneLibraryIsReadAndUpgraded) {
   EXPECT_EQ(LibraryStore::open(library(), OpenMode::kReadOnly).failures().size(), 1u);
 }
 
+// A library segmented before shell parts (segmentation "v1") is segmented again by the next run
+// from its stored samples, its signatures kept; the run after that finds nothing to do.
+TEST_F(IndexerTest, ALibraryOfAnotherSegmentationIsSegmentedAgain) {
+  options_.analyze.segmentation.shells.enabled = false;
+  ASSERT_EQ(index().added, 3);
+  LibraryStore before = LibraryStore::open(library(), OpenMode::kReadOnly);
+  EXPECT_EQ(before.meta_get("segmentation").value_or(""), "v1");
+  const auto c = before.find_by_path((dir_ / "data" / "Box" / "c.obj").string());
+  ASSERT_TRUE(c);
+  const auto d3 = before.get_blob(c->id, kBlobD3);
+  options_.analyze.segmentation.shells.enabled = true;
+  const IndexResult r = index();
+  EXPECT_EQ(r.upgraded, 3);
+  EXPECT_EQ(r.added + r.updated, 0);
+  LibraryStore after = LibraryStore::open(library(), OpenMode::kReadOnly);
+  EXPECT_EQ(after.meta_get("segmentation").value_or(""), segmentation_fingerprint(options_.analyze.segmentation));
+  EXPECT_EQ(after.get_blob(c->id, kBlobD3), d3);
+  // The box and the sphere of c.obj are two shells: no segment holds faces of both, and the
+  // sphere (the smaller shell) is one segment.
+  const SegmentLabels seg = segment_labels_from_bytes(*after.get_blob(c->id, kBlobSegments));
+  ASSERT_EQ(seg.face_segment.size(), 12u + 320u);
+  for (std::size_t f = 13; f < seg.face_segment.size(); ++f) EXPECT_EQ(seg.face_segment[f], seg.face_segment[12]);
+  for (std::size_t f = 0; f < 12; ++f) EXPECT_NE(seg.face_segment[f], seg.face_segment[12]);
+  EXPECT_EQ(index().unchanged, 3);
+}
+
 // A library of models without panoramas (made before them, or with other panorama options)
 // gets them from the files and the stored samples; nothing else is made again.
 TEST_F(IndexerTest, AnOlderLibraryGetsItsPanoramasWithoutReanalysis) {

@@ -131,7 +131,11 @@ TEST(SegmentMesh, MirroredShapeGivesMirroredSegments) {
   // Move it off-centre and scale: the plane is found wherever it is.
   m = synth::transformed(m, Affine::translation(Vec3(3, -2, 5)) * Affine::scaling(7.0f));
   const SampleSet s = analyzed(m);
-  const SegmentationResult r = segment_mesh(m, s);
+  // The SDF method's own symmetry: the two arms overlap and weld into one shell, which shell
+  // parts (segmentation/shell_parts.h) would keep whole.
+  SegmentationOptions so;
+  so.shells.enabled = false;
+  const SegmentationResult r = segment_mesh(m, s, so);
   expect_valid(r, m, s);
   ASSERT_TRUE(r.symmetry.found);
   EXPECT_GT(std::abs(r.symmetry.normal.x()), 0.99f);
