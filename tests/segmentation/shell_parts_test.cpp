@@ -166,3 +166,26 @@ TEST(ShellParts, StrikerSegmentsAlongItsShells) {
   EXPECT_GE(large, 2);
   EXPECT_EQ(apart, large) << "every shell of >= 3% of the area (wings, engines) is a segment apart from the hull";
 }
+
+// Real-data floor: over the spaceships pack (11 game assets of separate shells), the shells of
+// >= 1% of a model's area split between segments. Measured 0 of 161 with shell parts (35 of 161
+// without: eval segmentation on the pack, 2026-12-22); a change that splits shells again fails.
+TEST(ShellParts, SpaceshipsPackShellsStayWhole) {
+  const auto assets = test::shared_data_dir("assets", "assets-cc0.tar.zst");
+  if (!assets) GTEST_SKIP() << "game assets absent";
+  int shells = 0;
+  double split = 0;
+  for (const auto& e : std::filesystem::directory_iterator(*assets / "spaceships_pack")) {
+    if (e.path().extension() != ".glb") continue;
+    Mesh m = load_mesh(e.path()).mesh;
+    normalize_to_unit_cube(m);
+    SampleSet samples = sample_surface(m, {});
+    compute_shape_diameter(m, samples, {});
+    const SegmentationResult r = segment_mesh(m, samples, {});
+    int n = 0;
+    split += split_shell_share(build_face_graph(m), r.face_segment, 0.01, &n) * n;
+    shells += n;
+  }
+  ASSERT_GT(shells, 100);
+  EXPECT_LE(split / shells, 0.05) << split << " of " << shells;
+}
