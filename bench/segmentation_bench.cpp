@@ -5,7 +5,8 @@
 // and per-stage seconds. Samples with SDF are cached under --cache so that repeated runs only
 // pay for the segmentation.
 //
-//   segmentation_bench [<data dir>, default: the unpacked LPSB data] [--cache DIR] [--per-model] [--repeat R] [--set option=value ...]
+//   segmentation_bench [<data dir>, default: the unpacked LPSB data] [--cache DIR] [--per-model] [--repeat R] [--set key=value ...]
+//   (keys: those of `inspire eval segmentation --set help` after "analyze.segmentation.")
 //
 // Prints one JSON object.
 #include <optional>
@@ -23,7 +24,9 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "core/error.h"
 #include "descriptors/shape_diameter.h"
+#include "eval/eval_tunables.h"
 #include "eval/labeled_model.h"
 #include "eval/rand_index.h"
 #include "eval/segmentation_eval.h"
@@ -102,56 +105,13 @@ int main(int argc, char** argv) {
   std::sort(files.begin(), files.end());
   SegmentationOptions so;
   so.transfer.parallel = false;
-  for (const std::string& kv : sets) {
-    const auto eq = kv.find('=');
-    const std::string k = kv.substr(0, eq);
-    const double v = eq == std::string::npos ? 0.0 : std::stod(kv.substr(eq + 1));
-    if (k == "cut.min_cycle_gain") so.cut.min_cycle_gain = v;
-    else if (k == "cut.max_cycles") so.cut.max_cycles = static_cast<int>(v);
-    else if (k == "symmetry.max_points") so.symmetry.max_points = static_cast<int>(v);
-    else if (k == "symmetry.refine_iterations") so.symmetry.refine_iterations = static_cast<int>(v);
-    else if (k == "cut.em_iterations") so.cut.em_iterations = static_cast<int>(v);
-    else if (k == "cut.levels") so.cut.levels = static_cast<int>(v);
-    else if (k == "cut.smoothness") so.cut.smoothness = static_cast<float>(v);
-    else if (k == "merge.threshold") so.merge.threshold = static_cast<float>(v);
-    else if (k == "merge.max_hull_points") so.merge.max_hull_points = static_cast<int>(v);
-    else if (k == "merge.chords") so.merge.chords = static_cast<int>(v);
-    else if (k == "merge.sdf_weight") so.merge.sdf_weight = static_cast<float>(v);
-    else if (k == "merge.junction_weight") so.merge.junction_weight = static_cast<float>(v);
-    else if (k == "merge.global_weight") so.merge.global_weight = static_cast<float>(v);
-    else if (k == "min_segment_fraction") so.min_segment_fraction = static_cast<float>(v);
-    else if (k == "branch_persistence") so.branch_persistence = static_cast<float>(v);
-    else if (k == "crease_split_bend") so.crease_split_bend = static_cast<float>(v);
-    else if (k == "graph.sdf_weight") so.graph.sdf_weight = static_cast<float>(v);
-    else if (k == "graph.k") so.graph.k = static_cast<int>(v);
-    else if (k == "local_graph.k") so.local_graph.k = static_cast<int>(v);
-    else if (k == "cut.sdf_sigma") so.cut.sdf_sigma = static_cast<float>(v);
-    else if (k == "cut.crease_weight") so.cut.crease_weight = static_cast<float>(v);
-    else if (k == "cut.log_alpha") so.cut.log_alpha = static_cast<float>(v);
-    else if (k == "merge.visibility_weight") so.merge.visibility_weight = static_cast<float>(v);
-    else if (k == "merge.global_visibility_weight") so.merge.global_visibility_weight = static_cast<float>(v);
-    else if (k == "merge.crease_weight") so.merge.crease_weight = static_cast<float>(v);
-    else if (k == "merge.junction_radius") so.merge.junction_radius = static_cast<float>(v);
-    else if (k == "merge.crease_bend") so.merge.crease_bend = static_cast<float>(v);
-    else if (k == "merge.min_cluster_samples") so.merge.min_cluster_samples = static_cast<int>(v);
-    else if (k == "merge.min_shared_edges") so.merge.min_shared_edges = static_cast<int>(v);
-    else if (k == "merge.min_clusters") so.merge.min_clusters = static_cast<int>(v);
-    else if (k == "merge.use_max") so.merge.use_max = v != 0;
-    else if (k == "merge.facing") so.merge.facing = v != 0;
-    else if (k == "normal_smoothing") so.normal_smoothing = static_cast<int>(v);
-    else if (k == "use_symmetry") so.use_symmetry = v != 0;
-    else if (k == "symmetric_face_vote") so.symmetric_face_vote = v != 0;
-    else if (k == "transfer.neighbours") so.transfer.neighbours = static_cast<int>(v);
-    else if (k == "transfer.own_sample_weight") so.transfer.own_sample_weight = static_cast<float>(v);
-    else if (k == "transfer.regularize") so.transfer.regularize = v != 0;
-    else if (k == "transfer.smoothness") so.transfer.smoothness = static_cast<float>(v);
-    else if (k == "transfer.crease_sigma") so.transfer.crease_sigma = static_cast<float>(v);
-    else if (k == "transfer.vote_floor") so.transfer.vote_floor = static_cast<float>(v);
-    else if (k == "transfer.min_region_area") so.transfer.min_region_area = static_cast<float>(v);
-    else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
-      return 2;
-    }
+  Tunables tunables;  // the keys of `inspire eval segmentation --set` without "analyze.segmentation."
+  add_tunables(tunables, so, "");
+  try {
+    tunables.set_all(sets);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "segmentation_bench: %s\n", e.what());
+    return 2;
   }
   struct Acc {
     double ri = 0, ril = 0, segs = 0;

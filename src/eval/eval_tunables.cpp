@@ -76,12 +76,10 @@ void add_segmentation(Tunables& t, SegmentationOptions& o, const std::string& p)
   t.add(p + "merge.visibility_weight", &m.visibility_weight, "weight of the visibility measure");
   t.add(p + "merge.global_visibility_weight", &m.global_visibility_weight, "weight of the global visibility measure");
   t.add(p + "merge.junction_weight", &m.junction_weight, "weight of the junction measure");
-  t.add(p + "merge.crease_weight", &m.crease_weight, "weight of the crease share (0: off)");
   t.add(p + "merge.global_weight", &m.global_weight, "weight of the global convexity measure");
   t.add(p + "merge.sdf_weight", &m.sdf_weight, "weight of the SDF difference");
   t.add(p + "merge.chords", &m.chords, "chords per pair for visibility");
   t.add(p + "merge.junction_radius", &m.junction_radius, "radius of a junction");
-  t.add(p + "merge.crease_bend", &m.crease_bend, "bend that counts as a crease");
   t.add(p + "merge.facing", &m.facing, "chords only between facing samples");
   t.add(p + "merge.use_max", &m.use_max, "the maximum of the measures instead of their sum");
   t.add(p + "merge.min_cluster_samples", &m.min_cluster_samples, "smaller clusters merge first");
@@ -138,5 +136,7 @@ void add_tunables(Tunables& t, CorrespondenceEvalOptions& o) {
   add_local(t, o.signature, "signature.");
   add_tunables(t, o.index, "index.");
 }
+
+void add_tunables(Tunables& t, SegmentationOptions& o, const std::string& p) { add_segmentation(t, o, p); }
 
 }  // namespace inspire

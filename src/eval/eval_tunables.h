@@ -16,6 +16,9 @@ namespace inspire {
 // its graph, cut, merge, symmetry and transfer), local signatures. Binds pointers into `options`.
 void add_tunables(Tunables& registry, AnalyzeOptions& options, const std::string& prefix);
 
+// The segmentation alone under `prefix` (as under "analyze.segmentation."); for benchmarks.
+void add_tunables(Tunables& registry, SegmentationOptions& options, const std::string& prefix);
+
 // What `inspire eval correspondence` runs with: sampling., sdf., signature., index. keys.
 void add_tunables(Tunables& registry, CorrespondenceEvalOptions& options);
 

@@ -34,7 +34,6 @@ double concavity_of(const MatX3f& P, const std::vector<int>& pts, const MatX3f* 
 
 struct CrossEdge {
   int a, b;  // samples
-  float bend;
 };
 
 }  // namespace
@@ -246,7 +245,7 @@ class ClusterMerger {
 
   // The cost of joining clusters a and b, adjacent over `edges`; >= o.threshold means "no".
   double pair_cost(int a, int b, const std::vector<CrossEdge>& edges) {
-    double acc = appearance_cost(a, b, edges);
+    double acc = sdf_cost(a, b);
     if (acc >= o_.threshold) return acc;
     if (o_.global_weight > 0) acc += o_.global_weight * std::max(0.0, global_concavity_gain(a, b));
     if (acc >= o_.threshold) return acc;
@@ -296,20 +295,12 @@ class ClusterMerger {
     return (ca * static_cast<double>(na) + cb * static_cast<double>(nb)) / static_cast<double>(std::max<size_t>(1, na + nb));
   }
 
-  // The SDF ratio and crease share terms, weighted (no geometry queries).
-  double appearance_cost(int a, int b, const std::vector<CrossEdge>& edges) const {
-    double acc = 0;
-    if (has_sdf_ && o_.sdf_weight > 0) {
-      const double sa = sdf_sum_[static_cast<size_t>(a)] / static_cast<double>(members_[static_cast<size_t>(a)].size());
-      const double sb = sdf_sum_[static_cast<size_t>(b)] / static_cast<double>(members_[static_cast<size_t>(b)].size());
-      acc += o_.sdf_weight * std::abs(std::log((sa + 1e-3) / (sb + 1e-3)));
-    }
-    if (o_.crease_weight > 0) {
-      int creased = 0;
-      for (const auto& e : edges) creased += e.bend > o_.crease_bend;
-      acc += o_.crease_weight * static_cast<double>(creased) / static_cast<double>(edges.size());
-    }
-    return acc;
+  // The SDF ratio term, weighted (no geometry queries).
+  double sdf_cost(int a, int b) const {
+    if (!has_sdf_ || o_.sdf_weight <= 0) return 0;
+    const double sa = sdf_sum_[static_cast<size_t>(a)] / static_cast<double>(members_[static_cast<size_t>(a)].size());
+    const double sb = sdf_sum_[static_cast<size_t>(b)] / static_cast<double>(members_[static_cast<size_t>(b)].size());
+    return o_.sdf_weight * std::abs(std::log((sa + 1e-3) / (sb + 1e-3)));
   }
 
   // Concavity of the union's hull over that of its parts (max or size-weighted mean).
@@ -415,7 +406,7 @@ CrossEdges cross_edges(const SampleGraph& local, const std::vector<int>& cluster
     int a = cluster[static_cast<size_t>(e.a)], b = cluster[static_cast<size_t>(e.b)];
     if (a == b) continue;
     if (a > b) std::swap(a, b);
-    cross[{a, b}].push_back({e.a, e.b, e.bend});
+    cross[{a, b}].push_back({e.a, e.b});
   }
   return cross;
 }

@@ -3,12 +3,10 @@
 // (Lien and Amato 2007: how deep samples lie inside their convex hull). Greedy agglomeration,
 // the most convex union first.
 //
-// "About as convex" is measured three ways, combined linearly into one merge cost:
+// "About as convex" is measured by these terms, combined linearly into one merge cost:
 //  - junction concavity: the concavity gained when the samples near the common boundary of A and
 //    B (within junction_radius) are taken together instead of separately; a crease where a limb
 //    meets a body makes it positive, a boundary across a smooth or bent tube keeps it ~0;
-//  - crease share: the share of local sample-graph edges across the boundary that fold concavely
-//    (the minima rule; needs outward normals; crease_weight is 0 by default, so it is off);
 //  - global concavity: concavity(A u B) - max(concavity(A), concavity(B)) (the paper's test).
 // How well each separates same-part from different-part neighbours:
 // docs/experiments/segmentation.md#merge-measures.
@@ -30,12 +28,10 @@ struct ConvexityMergeOptions {
   float visibility_weight = 6.1f;    // cost per unit of chord-visibility loss (0..1); needs a scene
   float global_visibility_weight = 3.0f;  // the same over whole clusters (not only the junction)
   float junction_weight = 410.0f;    // cost per unit of junction concavity (unit-cube lengths)
-  float crease_weight = 0.0f;        // cost per unit of crease share (0..1)
   float global_weight = 295.0f;      // cost per unit of global concavity gain (unit-cube lengths)
   float sdf_weight = 0.84f;          // cost per unit of |log(mean SDF of A / mean SDF of B)|
   int chords = 64;                   // chords tested between two clusters (half as many within each)
   float junction_radius = 0.08f;     // neighbourhood of the common boundary (unit cube)
-  float crease_bend = 0.1f;          // an edge folds concavely when its bend exceeds this
   bool facing = true;                // count only depths facing the hull (thin shells are not dents)
   bool use_max = false;              // compare the union with max(parts) (paper) instead of their weighted mean
   int min_cluster_samples = 8;       // clusters smaller than this first join their best-linked neighbour
