@@ -160,6 +160,7 @@ nlohmann::json eval_retrieval(const EvalArgs& a, const ProgressFn& progress) {
   o.rerank = !a.no_rerank;
   Tunables t;
   add_tunables(t, o.analyze, "analyze.");
+  add_tunables(t, o.rerank_options, "rerank.");
   const nlohmann::json settings = apply_sets(t, a);
   std::optional<fs::path> q;
   if (!a.query_data.empty()) q = a.query_data;

@@ -119,7 +119,23 @@ void add_local(Tunables& t, LocalSignatureOptions& o, const std::string& p) {
   t.add(p + "attenuation", &o.attenuation, "pyramid level weight");
 }
 
+void add_panorama(Tunables& t, PanoramaOptions& o, const std::string& p) {
+  t.add(p + "angles", &o.angles, "cells around each cylinder");
+  t.add(p + "heights", &o.heights, "cells along each cylinder's axis");
+  t.add(p + "supersampling", &o.supersampling, "rays per cell along each direction");
+  t.add(p + "angular_coefficients", &o.angular_coefficients, "DFT frequencies kept around the axis");
+  t.add(p + "axial_coefficients", &o.axial_coefficients, "DFT frequencies kept along the axis");
+  t.add(p + "extent", &o.extent, "cylinder radius and half height, in mean sample distances");
+  t.add(p + "power", &o.power, "features are magnitude^power");
+}
+
 }  // namespace
+
+void add_tunables(Tunables& t, RerankOptions& o, const std::string& p) {
+  t.add(p + "neighbours", &o.neighbours, "neighbours k of each row");
+  t.add(p + "weight_scale", &o.weight_scale, "edge weight exp(-scale (d / median d)^2)");
+  t.add(p + "raw_weight", &o.raw_weight, "share of the raw similarity in the score");
+}
 
 void add_tunables(Tunables& t, AnalyzeOptions& o, const std::string& p) {
   add_sampling(t, o.sampling, p + "sampling.");
@@ -128,6 +144,7 @@ void add_tunables(Tunables& t, AnalyzeOptions& o, const std::string& p) {
   add_d2(t, o.d2, p + "d2.");
   add_segmentation(t, o.segmentation, p + "segmentation.");
   add_local(t, o.local, p + "local.");
+  add_panorama(t, o.panorama, p + "panorama.");
 }
 
 void add_tunables(Tunables& t, CorrespondenceEvalOptions& o) {

@@ -8,6 +8,7 @@
 #include "core/tunables.h"
 #include "eval/correspondence_eval.h"
 #include "library/analyze.h"
+#include "search/neighbourhood_rerank.h"
 #include "suggest/suggest.h"
 
 namespace inspire {
@@ -18,6 +19,9 @@ void add_tunables(Tunables& registry, AnalyzeOptions& options, const std::string
 
 // The segmentation alone under `prefix` (as under "analyze.segmentation."); for benchmarks.
 void add_tunables(Tunables& registry, SegmentationOptions& options, const std::string& prefix);
+
+// The neighbourhood re-ranking of retrieval under `prefix` ("rerank.").
+void add_tunables(Tunables& registry, RerankOptions& options, const std::string& prefix);
 
 // What `inspire eval correspondence` runs with: sampling., sdf., signature., index. keys.
 void add_tunables(Tunables& registry, CorrespondenceEvalOptions& options);

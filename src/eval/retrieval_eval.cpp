@@ -91,11 +91,11 @@ RetrievalEvalResult evaluate_retrieval(const fs::path& library_dir, const std::o
   res.index_s_per_model = secs.empty() ? 0 : std::accumulate(secs.begin(), secs.end(), 0.0) / static_cast<double>(secs.size());
 
   const auto tg = std::chrono::steady_clock::now();
-  const LibraryIndex index = LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2, lib.panorama);
+  const LibraryIndex index = LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2, lib.panorama, o.rerank_options);
   res.graph_build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - tg).count();
   // D3 alone with its own graph: the library's ranking before the panorama.
   const std::optional<LibraryIndex> d3_index =
-      o.rerank ? std::optional<LibraryIndex>(LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2)) : std::nullopt;
+      o.rerank ? std::optional<LibraryIndex>(LibraryIndex::from_signatures(lib.records, lib.d3, lib.d2, o.rerank_options)) : std::nullopt;
   const bool has_panorama = index.global_index().panorama_bytes() > 0;
   res.reranked = o.rerank;
   std::map<std::string, int> class_size;

@@ -13,6 +13,7 @@
 #include "core/progress.h"
 #include "eval/retrieval_metrics.h"
 #include "library/analyze.h"
+#include "search/neighbourhood_rerank.h"
 
 namespace inspire {
 
@@ -22,6 +23,7 @@ struct RetrievalEvalOptions {
   int threads = 0;         // analysis threads (0 = all cores)
   bool rerank = true;      // searched figures from the neighbourhood re-ranking (LibraryIndex
                            // search order); the raw rankings are reported beside them
+  RerankOptions rerank_options;  // the re-ranking's settings (both graphs of the run)
 };
 
 // Figures of one ranking: all queries, and each half of them (even and odd model ids).

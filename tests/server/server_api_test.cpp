@@ -624,9 +624,11 @@ TEST(ServerApi, MergedPagesInterleaveLibrariesByRelevance) {
     ASSERT_LT(next[lib], ranked[lib].size());
     EXPECT_EQ(id, ranked[lib][next[lib]]) << "each library's order is kept";
     // The card taken is at least as relevant as every other library's next card.
-    for (const auto& [other, page] : ranked)
-      if (other != lib && next[other] < page.size())
+    for (const auto& [other, page] : ranked) {
+      if (other != lib && next[other] < page.size()) {
         EXPECT_GE(relevance[lib + "|" + id], relevance[other + "|" + page[next[other]]]);
+      }
+    }
     ++next[lib];
     if (lib != first) other_first = std::min(other_first, k);
   }
