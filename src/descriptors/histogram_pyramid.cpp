@@ -9,6 +9,7 @@
 
 #include "core/cpu_features.h"
 #include "core/error.h"
+#include "core/fnv1a.h"
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
@@ -218,15 +219,6 @@ const RowsMinSumFn g_rows_minsum = resolve_rows_minsum();
 // ---- Blob helpers ----------------------------------------------------------------------------
 
 constexpr std::uint8_t kBlobVersion = 2;  // 2: channel count after the level count (1: none)
-
-std::uint32_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint32_t h = 2166136261u;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 16777619u;
-  }
-  return h;
-}
 
 void put_u16(std::vector<std::uint8_t>& out, std::uint16_t v) {
   out.push_back(static_cast<std::uint8_t>(v & 0xFF));
@@ -481,7 +473,7 @@ std::vector<std::uint8_t> Signature::to_bytes() const {
       for (std::size_t k = 0; k < row_len; ++k) put_u16(out, row[k]);
     }
   }
-  put_u32(out, fnv1a(out.data(), out.size()));
+  put_u32(out, fnv1a32(out.data(), out.size()));
   return out;
 }
 
@@ -494,7 +486,7 @@ Signature Signature::from_bytes(const std::uint8_t* data, std::size_t size) {
                      std::to_string(kBlobVersion) + ")");
   std::uint32_t stored_sum = 0;
   for (int k = 0; k < 4; ++k) stored_sum |= static_cast<std::uint32_t>(data[size - 4 + static_cast<std::size_t>(k)]) << (8 * k);
-  if (fnv1a(data, size - 4) != stored_sum) throw InputError("signature blob: checksum mismatch (corrupted)");
+  if (fnv1a32(data, size - 4) != stored_sum) throw InputError("signature blob: checksum mismatch (corrupted)");
 
   Reader in{data, size - 4, 4};
   const std::uint8_t layout_byte = in.u8();

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/fnv1a.h"
 
 namespace inspire {
 
@@ -12,15 +13,6 @@ namespace {
 constexpr char kMagic[3] = {'I', 'L', 'R'};
 constexpr std::uint8_t kVersion = 1;
 constexpr std::uint32_t kMaxSamples = 10'000'000;
-
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 template <class T>
 void put(std::vector<std::uint8_t>& out, T v) {
@@ -102,7 +94,7 @@ std::vector<std::uint8_t> LocalRecipe::to_bytes() const {
   out.resize(at + (sign_.size() + 7) / 8, 0);
   for (std::size_t i = 0; i < sign_.size(); ++i)
     if (sign_[i] < 0) out[at + i / 8] |= static_cast<std::uint8_t>(1u << (i % 8));
-  put<std::uint64_t>(out, fnv1a(out.data(), out.size()));
+  put<std::uint64_t>(out, fnv1a64(out.data(), out.size()));
   return out;
 }
 
@@ -112,7 +104,7 @@ LocalRecipe LocalRecipe::from_bytes(const std::uint8_t* data, std::size_t size) 
   if (std::memcmp(data, kMagic, 3) != 0) bad("bad magic (not a local signature recipe)");
   std::uint64_t stored;
   std::memcpy(&stored, data + size - 8, 8);
-  if (fnv1a(data, size - 8) != stored) bad("checksum mismatch (corrupted)");
+  if (fnv1a64(data, size - 8) != stored) bad("checksum mismatch (corrupted)");
   std::size_t pos = 3;
   const auto version = get<std::uint8_t>(data, pos);
   if (version != kVersion) bad("unsupported version " + std::to_string(version));

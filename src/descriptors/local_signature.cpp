@@ -18,6 +18,7 @@
 
 #include "core/cpu_features.h"
 #include "core/error.h"
+#include "core/fnv1a.h"
 #include "core/parallel_blocks.h"
 
 namespace inspire {
@@ -606,15 +607,6 @@ const SimKernel kSimKernel = pick_kernel();
 constexpr char kMagic[4] = {'I', 'L', 'S', '1'};
 constexpr std::uint32_t kVersion = 1;
 
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 struct Writer {
   std::vector<std::uint8_t> out;
   template <class T>
@@ -851,7 +843,7 @@ std::vector<std::uint8_t> LocalSignatures::to_bytes() const {
     encode_hist(row(i), ns, w);
     encode_hist(row(i) + spin_padded_, nh, w);
   }
-  w.put<std::uint64_t>(fnv1a(w.out.data(), w.out.size()));
+  w.put<std::uint64_t>(fnv1a64(w.out.data(), w.out.size()));
   return std::move(w.out);
 }
 
@@ -861,7 +853,7 @@ LocalSignatures LocalSignatures::from_bytes(const std::uint8_t* data, std::size_
   if (std::memcmp(data, kMagic, 4) != 0) throw InputError("local signature blob: bad magic (not a local signature blob)");
   std::uint64_t stored;
   std::memcpy(&stored, data + size - 8, 8);
-  if (fnv1a(data, size - 8) != stored) throw InputError("local signature blob: checksum mismatch (corrupted)");
+  if (fnv1a64(data, size - 8) != stored) throw InputError("local signature blob: checksum mismatch (corrupted)");
   Reader r{data, size - 8, 4};
   const auto version = r.get<std::uint32_t>("version");
   if (version != kVersion) throw InputError("local signature blob: unsupported version " + std::to_string(version));

@@ -11,18 +11,13 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/fnv1a.h"
 
 namespace inspire {
 
 namespace {
 
 constexpr std::uint8_t kVersion = 1;
-
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
 
 void put_u32(std::vector<std::uint8_t>& b, std::uint32_t v) {
   for (int k = 0; k < 4; ++k) b.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
@@ -206,7 +201,7 @@ std::vector<std::uint8_t> Panorama::to_bytes() const {
   for (float v : {options.extent, options.power}) put_u32(b, std::bit_cast<std::uint32_t>(v));
   put_u32(b, static_cast<std::uint32_t>(features.size()));
   for (float v : features) put_u32(b, std::bit_cast<std::uint32_t>(v));
-  const std::uint64_t h = fnv1a(b.data(), b.size());
+  const std::uint64_t h = fnv1a64(b.data(), b.size());
   put_u32(b, static_cast<std::uint32_t>(h));
   put_u32(b, static_cast<std::uint32_t>(h >> 32));
   return b;
@@ -219,7 +214,7 @@ Panorama Panorama::from_bytes(const std::uint8_t* data, std::size_t size) {
   if (data[3] != kVersion)
     throw InputError("panorama blob: version " + std::to_string(data[3]) + " (this build reads " + std::to_string(kVersion) + ")");
   const std::uint64_t stored = std::uint64_t{get_u32(data + size - 8)} | (std::uint64_t{get_u32(data + size - 4)} << 32);
-  if (fnv1a(data, size - 8) != stored) throw InputError("panorama blob: checksum mismatch (corrupted)");
+  if (fnv1a64(data, size - 8) != stored) throw InputError("panorama blob: checksum mismatch (corrupted)");
   Panorama p;
   const std::uint8_t* q = data + 4;
   int* ints[] = {&p.options.angles, &p.options.heights, &p.options.supersampling, &p.options.angular_coefficients,

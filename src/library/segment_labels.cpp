@@ -4,14 +4,10 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/fnv1a.h"
 
 namespace inspire {
 namespace {
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
 void put_u32(std::vector<std::uint8_t>& o, std::uint32_t v) {
   for (int k = 0; k < 4; ++k) o.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
 }
@@ -27,7 +23,7 @@ std::vector<std::uint8_t> segment_labels_to_bytes(const SegmentLabels& l) {
       o.push_back(static_cast<std::uint8_t>(s & 0xff));
       o.push_back(static_cast<std::uint8_t>(s >> 8));
     }
-  const std::uint64_t h = fnv1a(o.data(), o.size());
+  const std::uint64_t h = fnv1a64(o.data(), o.size());
   for (int k = 0; k < 8; ++k) o.push_back(static_cast<std::uint8_t>(h >> (8 * k)));
   return o;
 }
@@ -45,7 +41,7 @@ SegmentLabels segment_labels_from_bytes(const std::vector<std::uint8_t>& b) {
   if (b.size() != 12 + 2 * (f + n) + 8) fail("truncated or wrong size");
   std::uint64_t h = 0;
   for (int k = 0; k < 8; ++k) h |= static_cast<std::uint64_t>(b[b.size() - 8 + static_cast<std::size_t>(k)]) << (8 * k);
-  if (h != fnv1a(b.data(), b.size() - 8)) fail("checksum mismatch (corrupted)");
+  if (h != fnv1a64(b.data(), b.size() - 8)) fail("checksum mismatch (corrupted)");
   SegmentLabels l;
   l.face_segment.resize(f);
   l.sample_segment.resize(n);

@@ -3,15 +3,10 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/fnv1a.h"
 
 namespace inspire {
 namespace {
-
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
 
 template <class T>
 void put(std::vector<std::uint8_t>& out, const T* v, std::size_t count) {
@@ -33,7 +28,7 @@ std::vector<std::uint8_t> samples_to_bytes(const SampleSet& s) {
   put(out, s.N.data(), 3 * static_cast<std::size_t>(n));
   put(out, s.face.data(), n);
   if (has_sdf) put(out, s.sdf.data(), n);
-  const std::uint64_t h = fnv1a(out.data(), out.size());
+  const std::uint64_t h = fnv1a64(out.data(), out.size());
   put(out, &h, 1);
   return out;
 }
@@ -49,7 +44,7 @@ SampleSet samples_from_bytes(const std::uint8_t* data, std::size_t size) {
   if (size != need) fail("truncated or wrong size");
   std::uint64_t h;
   std::memcpy(&h, data + size - 8, 8);
-  if (h != fnv1a(data, size - 8)) fail("checksum mismatch (corrupted)");
+  if (h != fnv1a64(data, size - 8)) fail("checksum mismatch (corrupted)");
   SampleSet s;
   s.P.resize(n, 3);
   s.N.resize(n, 3);
